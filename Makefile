@@ -1,0 +1,31 @@
+# Two set-up commands for a fresh machine: `make run` and `make test`.
+VENV   ?= .venv
+PYTHON ?= python3
+PY     := $(VENV)/bin/python
+BENCH  := $(VENV)/bin/bssrdf-bench
+STAMP  := $(VENV)/.installed
+STORE  ?= results/bssrdf.sqlite
+
+.PHONY: run test bench nightly clean
+
+$(STAMP): pyproject.toml .ci/system-deps
+	./.ci/system-deps
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[test]'
+	touch $@
+
+run: $(STAMP)
+	$(BENCH) run smoke --store $(STORE)
+
+test: $(STAMP)
+	$(PY) -m pytest -q --benchmark-disable -p no:cacheprovider tests
+
+bench: $(STAMP)
+	$(PY) -m pytest -q tests/benchmarks --benchmark-only --benchmark-autosave
+
+nightly: $(STAMP)
+	$(BENCH) run nightly --store $(STORE)
+
+clean:
+	rm -rf $(VENV) .benchmarks results

@@ -1,0 +1,66 @@
+"""Named sampling strategies (SPEC §3). The names are the interface: CLI flags and result columns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from suites.errors import InputError
+
+# Probability of probing along N, T, B.
+AXIS_PMFS = {
+    "normal": (1.0, 0.0, 0.0),             # Equation 1 alone (talk, Figure 1a)
+    "mis-uniform": (1 / 3, 1 / 3, 1 / 3),  # random axis with MIS (talk, Figure 1b)
+    "mis-pbrt": (0.5, 0.25, 0.25),         # pbrt-v3/v4, Cycles, appleseed
+}
+LOBE_MODES = ("mis", "single")
+HIT_MODES = ("all", "uniform-one", "reservoir-4")
+UNIFORM_DISK = "uniform-disk"
+
+
+@dataclass(frozen=True)
+class Strategy:
+    """One sampling strategy: axis choice, lobe weighting, hit selection, or the baseline."""
+
+    axis: str = "mis-uniform"
+    lobe: str = "mis"
+    hits: str = "all"
+    baseline: bool = False  # True for the uniform-disk baseline
+
+    def __post_init__(self):
+        if self.axis not in AXIS_PMFS:
+            raise InputError("--axis", f"must be one of {', '.join(AXIS_PMFS)}, got {self.axis!r}")
+        if self.lobe not in LOBE_MODES:
+            raise InputError("--lobe", f"must be one of {', '.join(LOBE_MODES)}, got {self.lobe!r}")
+        if self.hits not in HIT_MODES:
+            raise InputError("--hits", f"must be one of {', '.join(HIT_MODES)}, got {self.hits!r}")
+        if self.baseline and (self.axis, self.lobe, self.hits) != ("normal", "mis", "all"):
+            raise InputError("--strategy", "uniform-disk fixes axis normal, lobe mis, hits all")
+
+    @classmethod
+    def uniform_disk(cls) -> "Strategy":
+        return cls("normal", "mis", "all", baseline=True)
+
+    @classmethod
+    def parse(cls, name: str) -> "Strategy":
+        """Inverse of `name`: ``uniform-disk`` or ``AXIS/LOBE/HITS``."""
+        if name == UNIFORM_DISK:
+            return cls.uniform_disk()
+        parts = name.split("/")
+        if len(parts) != 3:
+            raise InputError("strategy", f"expected 'uniform-disk' or 'AXIS/LOBE/HITS', got {name!r}")
+        return cls(*parts)
+
+    @property
+    def name(self) -> str:
+        return UNIFORM_DISK if self.baseline else f"{self.axis}/{self.lobe}/{self.hits}"
+
+    @property
+    def axis_pmf(self) -> np.ndarray:
+        return np.array(AXIS_PMFS[self.axis])
+
+    @property
+    def biased_by_construction(self) -> bool:
+        """Axis `normal` misses faces perpendicular to N; all others are unbiased (SPEC §3)."""
+        return False
