@@ -1,0 +1,37 @@
+"""`bssrdf-bench estimate`: a Monte Carlo estimate of L_c(P) at one surface point."""
+
+from __future__ import annotations
+
+import json
+
+from bssrdf_bench.implementations import implementation
+from bssrdf_bench.options import add_sampling, add_scene_profile, add_strategy, point_from, spp_from, strategy_from
+from reference.profile import parse_profile
+from suites.scene import load_scene
+
+HELP = "estimate L(P) at a surface point with one implementation and strategy"
+
+
+def add_arguments(parser) -> None:
+    add_scene_profile(parser)
+    parser.add_argument("--at", required=True, help="shading point X,Y,Z on the object's surface (mm)")
+    parser.add_argument("--impl", default="reference", help="reference | embree (default: %(default)s)")
+    add_strategy(parser)
+    add_sampling(parser)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args) -> int:
+    scene, profile = load_scene(args.scene), parse_profile(args.profile)
+    strategy, point, spp = strategy_from(args), point_from(args.at), spp_from(args)
+    estimate = implementation(args.impl).estimate_point(scene, profile, strategy, point, spp, args.seed)
+    if args.json:
+        print(json.dumps(estimate.as_json()))
+    else:
+        print(f"{scene.name} {profile.name} {strategy.name} at {point.tolist()} ({args.impl}, {spp} spp)")
+        for c, name in enumerate("RGB"):
+            print(f"  {name}: {estimate.value[c]:.9g} ± {estimate.stderr[c]:.3g}")
+        print(f"  {estimate.seconds:.3f} s, {estimate.probe_rays} probe rays")
+        for w in estimate.warnings:
+            print(f"  warning: {w}")
+    return 0

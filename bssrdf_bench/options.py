@@ -1,0 +1,53 @@
+"""Command-line options shared by several commands, and their parsing into objects."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from reference.strategy import AXIS_PMFS, HIT_MODES, LOBE_MODES, UNIFORM_DISK, Strategy
+from suites.errors import InputError
+
+
+def add_scene_profile(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scene", required=True, help="built-in scene name or TOML scene file")
+    parser.add_argument("--profile", default="gaussian:v=0.01",
+                        help="gaussian:v=V | cubic:R=R | burley:d=D | skin | profile TOML (default: %(default)s)")
+
+
+def add_strategy(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--axis", default="mis-uniform", help=f"{' | '.join(AXIS_PMFS)} (default: %(default)s)")
+    parser.add_argument("--lobe", default="mis", help=f"{' | '.join(LOBE_MODES)} (default: %(default)s)")
+    parser.add_argument("--hits", default="all", help=f"{' | '.join(HIT_MODES)} (default: %(default)s)")
+    parser.add_argument("--strategy", default=None, help=f"{UNIFORM_DISK} selects the baseline")
+
+
+def add_sampling(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--spp", type=int, default=1024, help="samples per point or pixel (default: %(default)s)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
+
+
+def strategy_from(args) -> Strategy:
+    if args.strategy is None:
+        return Strategy(args.axis, args.lobe, args.hits)
+    if args.strategy != UNIFORM_DISK:
+        return Strategy.parse(args.strategy)
+    return Strategy.uniform_disk()
+
+
+def point_from(text: str) -> np.ndarray:
+    parts = text.split(",")
+    try:
+        values = [float(v) for v in parts]
+    except ValueError:
+        values = []
+    if len(values) != 3 or not np.all(np.isfinite(values)):
+        raise InputError("--at", f"must be X,Y,Z (three finite numbers), got {text!r}")
+    return np.array(values)
+
+
+def spp_from(args) -> int:
+    if args.spp < 1:
+        raise InputError("--spp", f"must be >= 1, got {args.spp}")
+    return args.spp

@@ -1,0 +1,39 @@
+"""Irradiance from directional lights with shadow tests (SPEC §1).
+
+    E_c(x) = sum_l E_l,c max(0, n(x) . w_l) V(x, w_l)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reference.shapes import line_crossings, rectangle_hit
+from suites.scene import Scene
+
+SHADOW_EPSILON = 1e-9  # relative to the object's size: crossings nearer than this are x itself
+
+
+def irradiance(scene: Scene, points, normals) -> np.ndarray:
+    """E_c at surface points with outward normals, shape (N, 3)."""
+    x = np.asarray(points, dtype=np.float64)
+    n = np.asarray(normals, dtype=np.float64)
+    total = np.zeros((len(x), 3))
+    for light in scene.lights:
+        cos = n @ light.direction
+        lit = cos > 0
+        if not np.any(lit):
+            continue
+        visible = _unoccluded(scene, x[lit], light.direction)
+        total[lit] += np.outer(cos[lit] * visible, light.irradiance)
+    return total
+
+
+def _unoccluded(scene: Scene, x, direction) -> np.ndarray:
+    d = np.broadcast_to(direction, x.shape)
+    eps = SHADOW_EPSILON * scene.object.size
+    blocked = np.zeros(len(x), dtype=bool)
+    for rect in scene.occluders:
+        blocked |= rectangle_hit(rect, x, d) > eps
+    t, _ = line_crossings(scene.object, x, d)
+    blocked |= np.any(t > eps, axis=1)
+    return (~blocked).astype(np.float64)

@@ -1,0 +1,85 @@
+"""The reference implementation's entry points: one shading point, or a whole image.
+
+Pixels are visited one by one (this is the readable specification, not the
+fast path); the samples of a pixel are vectorised. Random streams are per
+16 x 16 pixel tile (docs/ARCHITECTURE.md), so any split of the work gives the
+same image.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from tqdm import tqdm
+
+from reference.camera import orthographic_rays
+from reference.estimator import sample_contributions
+from reference.profile import Profile
+from reference.results import PointEstimate, RenderResult
+from reference.rng import rng_for
+from reference.shapes import line_crossings
+from reference.strategy import Strategy
+from reference.surface import surface_normal
+from suites.scene import Scene
+
+TILE = 16
+
+
+def estimate_point(scene: Scene, profile: Profile, strategy: Strategy, point, spp: int, seed: int) -> PointEstimate:
+    """Estimate L_c(P) at a point on the object's surface from `spp` samples."""
+    start = time.perf_counter()
+    p = np.asarray(point, dtype=np.float64)
+    n = surface_normal(scene.object, p)
+    rng = rng_for(seed, scene.digest, profile.spec, strategy.name, "point", *p.tolist())
+    samples = sample_contributions(scene, profile, strategy, p, n, spp, rng)
+    return PointEstimate(value=samples.mean(axis=0), stderr=samples.std(axis=0, ddof=1) / np.sqrt(spp),
+                         samples=spp, seconds=time.perf_counter() - start, probe_rays=spp,
+                         warnings=_nonfinite_warning(samples))
+
+
+def primary_hits(scene: Scene):
+    """First crossing of every camera ray: points (H, W, 3), normals (H, W, 3), mask (H, W)."""
+    origins, view = orthographic_rays(scene.camera)
+    shape = origins.shape[:2]
+    o = origins.reshape(-1, 3)
+    t, normals = line_crossings(scene.object, o, np.broadcast_to(view, o.shape))
+    t_first = np.where(t[:, 0] > 0, t[:, 0], t[:, 1])  # a camera inside the object sees the exit
+    mask = np.isfinite(t_first) & (t_first > 0)
+    which = np.where(t[:, 0] > 0, 0, 1)
+    n = normals[np.arange(len(o)), which]
+    points = o + np.where(mask, t_first, 0.0)[:, None] * view
+    return points.reshape(*shape, 3), n.reshape(*shape, 3), mask.reshape(shape)
+
+
+def render(scene: Scene, profile: Profile, strategy: Strategy, spp: int, seed: int,
+           progress: bool = False, threads=None) -> RenderResult:
+    """Render the scene's camera view: per-pixel mean and variance of the mean."""
+    start = time.perf_counter()
+    points, normals, mask = primary_hits(scene)
+    h, w = mask.shape
+    mean = np.zeros((h, w, 3))
+    var = np.zeros((h, w, 3))
+    tiles_x = -(-w // TILE)
+    tiles = [(ty, tx) for ty in range(-(-h // TILE)) for tx in range(tiles_x)]
+    bar = tqdm(total=int(mask.sum()), desc=f"reference {scene.name}", unit="px",
+               disable=not (progress and sys.stderr.isatty()))
+    for ty, tx in tiles:
+        rng = rng_for(seed, scene.digest, profile.spec, strategy.name, ty * tiles_x + tx)
+        for i in range(ty * TILE, min((ty + 1) * TILE, h)):
+            for j in range(tx * TILE, min((tx + 1) * TILE, w)):
+                if not mask[i, j]:
+                    continue
+                s = sample_contributions(scene, profile, strategy, points[i, j], normals[i, j], spp, rng)
+                mean[i, j] = s.mean(axis=0)
+                var[i, j] = s.var(axis=0, ddof=1) / spp if spp > 1 else np.inf
+                bar.update()
+    bar.close()
+    return RenderResult(mean=mean, var=var, mask=mask, spp=spp, seconds=time.perf_counter() - start,
+                        probe_rays=int(mask.sum()) * spp, warnings=_nonfinite_warning(mean))
+
+
+def _nonfinite_warning(values) -> tuple[str, ...]:
+    bad = int(np.sum(~np.isfinite(values)))
+    return (f"{bad} non-finite values",) if bad else ()
