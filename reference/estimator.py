@@ -67,11 +67,17 @@ def _choose(pmf, u) -> np.ndarray:
     return np.minimum(np.searchsorted(cdf, u * cdf[-1], side="right"), len(pmf) - 1)
 
 
+def disk_offsets(r, phi) -> np.ndarray:
+    """Polar disk coordinates to (x, y) on the unit-axis disk: r (cos phi, sin phi), shape (n, 2)."""
+    return np.stack([r * np.cos(phi), r * np.sin(phi)], axis=-1)
+
+
 def _probe(scene, frame, p, axis, r, phi, half_length):
     """Crossings of the probe segments with the object: points, normals, validity (spp, 2)."""
     a = frame[axis]
     i, j = np.array(_DISK_AXES)[axis].T
-    disk_point = p + r[:, None] * (np.cos(phi)[:, None] * frame[i] + np.sin(phi)[:, None] * frame[j])
+    xy = disk_offsets(r, phi)
+    disk_point = p + xy[:, :1] * frame[i] + xy[:, 1:] * frame[j]
     start = disk_point - half_length[:, None] * a
     t, normals = line_crossings(scene.object, start, a)
     valid = np.isfinite(t) & (t >= 0) & (t <= 2.0 * half_length[:, None])
