@@ -36,12 +36,15 @@ def surface_normal(obj, point) -> np.ndarray:
         return np.array([0.0, 0.0, 1.0])
     if isinstance(obj, Box):
         inside = np.all((p >= obj.min - tol) & (p <= obj.max + tol))
-        on_min, on_max = np.abs(p - obj.min) <= tol, np.abs(p - obj.max) <= tol
-        faces = [(axis, -1.0) for axis in np.nonzero(on_min)[0]] + [(axis, 1.0) for axis in np.nonzero(on_max)[0]]
-        if not inside or not faces:
+        # Per axis the nearer of the two faces: a slab thinner than the tolerance is still two faces.
+        near_max = np.abs(p - obj.max) < np.abs(p - obj.min)
+        gap = np.where(near_max, np.abs(p - obj.max), np.abs(p - obj.min))
+        axes = np.nonzero(gap <= tol)[0]
+        if not inside or axes.size == 0:
             raise InputError("--at", f"{p.tolist()} is not on the box's surface (tolerance {tol:.3g} mm)")
-        if len(faces) > 1:
+        if axes.size > 1:
             raise InputError("--at", f"{p.tolist()} lies on an edge of the box, where the normal is undefined")
+        faces = [(axes[0], 1.0 if near_max[axes[0]] else -1.0)]
         normal = np.zeros(3)
         normal[faces[0][0]] = faces[0][1]
         return normal

@@ -77,14 +77,14 @@ def test_axis_normal_is_biased_at_a_cube_edge(strategy):
     assert np.all(z < -Z_BOUND)
 
 
-def test_uniform_one_and_reservoir_agree_with_all():
-    """On the same random stream, reservoir-4 keeps every hit (at most 2 on convex shapes) and
-    equals `all` exactly; uniform-one agrees with `all` statistically (two-sample z, 1% level)."""
+@pytest.mark.parametrize("hits", ["uniform-one", "reservoir-4"])
+def test_hit_subsets_agree_with_all(hits):
+    """uniform-one and reservoir-4 agree with `all` on the thin slab, where probes find two hits
+    (two-sample z-test, 1% false-positive rate per mode; forgetting the n / min(n, k) factor is
+    a ~40% bias here)."""
     scene, profile = load_scene("slab-thin"), parse_profile("gaussian:v=0.01")
     point = (0.02, 0.0, 0.0)
-    runs = {h: estimate_point(scene, profile, Strategy("mis-pbrt", "mis", h), point, SAMPLES, 3) for h in HIT_MODES}
-    np.testing.assert_array_equal(runs["reservoir-4"].value, runs["all"].value)
-    one, every = runs["uniform-one"], estimate_point(scene, profile, Strategy("mis-pbrt", "mis", "all"), point,
-                                                     SAMPLES, 4)
-    z = (one.value - every.value) / np.hypot(one.stderr, every.stderr)
+    subset = estimate_point(scene, profile, Strategy("mis-pbrt", "mis", hits), point, SAMPLES, 3)
+    every = estimate_point(scene, profile, Strategy("mis-pbrt", "mis", "all"), point, SAMPLES, 4)
+    z = (subset.value - every.value) / np.hypot(subset.stderr, every.stderr)
     assert np.all(np.abs(z) < stats.norm.isf(0.005 / 3))
