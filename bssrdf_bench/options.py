@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from reference.strategy import AXIS_PMFS, HIT_MODES, LOBE_MODES, UNIFORM_DISK, Strategy
+from reference.strategy import AXIS_PMFS, HIT_MODES, LOBE_MODES, PEERS, UNIFORM_DISK, Strategy
 from suites.errors import InputError
 
 
@@ -20,7 +20,8 @@ def add_strategy(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--axis", default="mis-uniform", help=f"{' | '.join(AXIS_PMFS)} (default: %(default)s)")
     parser.add_argument("--lobe", default="mis", help=f"{' | '.join(LOBE_MODES)} (default: %(default)s)")
     parser.add_argument("--hits", default="all", help=f"{' | '.join(HIT_MODES)} (default: %(default)s)")
-    parser.add_argument("--strategy", default=None, help=f"{UNIFORM_DISK} selects the baseline")
+    parser.add_argument("--strategy", default=None,
+                        help=f"{UNIFORM_DISK} (the baseline) or a peer: {' | '.join(PEERS)}")
 
 
 def add_sampling(parser: argparse.ArgumentParser) -> None:
@@ -31,9 +32,7 @@ def add_sampling(parser: argparse.ArgumentParser) -> None:
 def strategy_from(args) -> Strategy:
     if args.strategy is None:
         return Strategy(args.axis, args.lobe, args.hits)
-    if args.strategy != UNIFORM_DISK:
-        return Strategy.parse(args.strategy)
-    return Strategy.uniform_disk()
+    return Strategy.parse(args.strategy)
 
 
 def point_from(text: str) -> np.ndarray:

@@ -36,17 +36,20 @@ def sample_contributions(scene: Scene, profile: Profile, strategy: Strategy, p, 
     u = rng.random((spp, 4))
     if strategy.baseline:
         return _uniform_disk(scene, profile, frame, p, u)
+    if strategy.peer is not None:
+        from reference.peers import peer_contributions  # peers build on this module's pieces
+        return peer_contributions(scene, profile, strategy.peer, p, n, spp, rng)
 
-    axis = _choose(strategy.axis_pmf, u[:, 0])
-    lobe = _choose(profile.lobe_pmf, u[:, 1])
+    axis = choose_index(strategy.axis_pmf, u[:, 0])
+    lobe = choose_index(profile.lobe_pmf, u[:, 1])
     rm = profile.rm[lobe]
     r = np.empty(spp)
     for k, lobe_k in enumerate(profile.lobes):
         chosen = lobe == k
         r[chosen] = lobe_k.warp(u[chosen, 2])
-    hits, normals, valid = _probe(scene, frame, p, axis, r, 2.0 * np.pi * u[:, 3], np.sqrt(rm**2 - r**2))
+    hits, normals, valid = probe_crossings(scene, frame, p, axis, r, 2.0 * np.pi * u[:, 3], np.sqrt(rm**2 - r**2))
 
-    f = _integrand(scene, profile, p, hits, normals, valid)                        # (spp, 2, K, 3)
+    f = lobe_integrand(scene, profile, p, hits, normals, valid)                        # (spp, 2, K, 3)
     pdf_lobes = _pdf_per_lobe(profile, strategy.axis_pmf, frame, p, hits, normals)  # (spp, 2, K)
     if strategy.lobe == "mis":
         # Weight MIS: one-sample balance heuristic over lobes and channels, f_c / p.
@@ -61,7 +64,7 @@ def sample_contributions(scene: Scene, profile: Profile, strategy: Strategy, p, 
     return select_hits(per_hit, valid, strategy.hits, rng.random(valid.shape))
 
 
-def _choose(pmf, u) -> np.ndarray:
+def choose_index(pmf, u) -> np.ndarray:
     """Index i with probability pmf[i] (inversion of the discrete CDF)."""
     cdf = np.cumsum(pmf)
     return np.minimum(np.searchsorted(cdf, u * cdf[-1], side="right"), len(pmf) - 1)
@@ -72,7 +75,7 @@ def disk_offsets(r, phi) -> np.ndarray:
     return np.stack([r * np.cos(phi), r * np.sin(phi)], axis=-1)
 
 
-def _probe(scene, frame, p, axis, r, phi, half_length):
+def probe_crossings(scene, frame, p, axis, r, phi, half_length):
     """Crossings of the probe segments with the object: points, normals, validity (spp, 2)."""
     a = frame[axis]
     i, j = np.array(_DISK_AXES)[axis].T
@@ -82,10 +85,10 @@ def _probe(scene, frame, p, axis, r, phi, half_length):
     t, normals = line_crossings(scene.object, start, a)
     valid = np.isfinite(t) & (t >= 0) & (t <= 2.0 * half_length[:, None])
     hits = start[:, None, :] + np.where(valid, t, 0.0)[..., None] * a[:, None, :]
-    return hits, normals, valid
+    return hits, np.where(valid[..., None], normals, 0.0), valid
 
 
-def _integrand(scene, profile, p, hits, normals, valid) -> np.ndarray:
+def lobe_integrand(scene, profile, p, hits, normals, valid) -> np.ndarray:
     """f_{k,c}(x) = w[k,c] R_k(|x-P|) 1[|x-P| < Rm_k] E_c(x) per lobe, shape (spp, 2, K, 3)."""
     d = np.linalg.norm(hits - p, axis=-1)
     e = irradiance(scene, hits.reshape(-1, 3), normals.reshape(-1, 3)).reshape(hits.shape)
@@ -139,9 +142,9 @@ def _uniform_disk(scene, profile, frame, p, u) -> np.ndarray:
     rm = profile.rm_max
     spp = len(u)
     r = rm * np.sqrt(u[:, 2])
-    hits, normals, valid = _probe(scene, frame, p, np.zeros(spp, dtype=int), r, 2.0 * np.pi * u[:, 3],
+    hits, normals, valid = probe_crossings(scene, frame, p, np.zeros(spp, dtype=int), r, 2.0 * np.pi * u[:, 3],
                                   np.sqrt(rm**2 - r**2))
-    f = _integrand(scene, profile, p, hits, normals, valid).sum(axis=2)
+    f = lobe_integrand(scene, profile, p, hits, normals, valid).sum(axis=2)
     density = np.abs(normals @ frame[0]) / (np.pi * rm**2)
     with np.errstate(divide="ignore", invalid="ignore"):
         per_hit = np.where((valid & (density > 0))[..., None], f / density[..., None], 0.0)

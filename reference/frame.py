@@ -19,3 +19,15 @@ def orthonormal_basis(n) -> tuple[np.ndarray, np.ndarray]:
     t = np.stack([1.0 + sign * x * x * a, sign * b, -sign * x], axis=-1)
     bt = np.stack([b, sign + y * y * a, -y], axis=-1)
     return t, bt
+
+
+def cycles_basis(n) -> tuple[np.ndarray, np.ndarray]:
+    """Cycles' `make_orthonormals` (intern/cycles/util/util_math.h, Blender 2.8x): the tangent is
+    normalize((1, 1, 1) x N), or (-1, 1, 1) x N when N is along (1, 1, 1); B = N x T."""
+    n = np.asarray(n, dtype=np.float64)
+    if n[0] != n[1] or n[0] != n[2]:
+        t = np.array([n[2] - n[1], n[0] - n[2], n[1] - n[0]])
+    else:
+        t = np.array([n[2] - n[1], n[0] + n[2], -n[1] - n[0]])
+    t /= np.linalg.norm(t)
+    return t, np.cross(n, t)

@@ -58,6 +58,15 @@ class GaussianLobe:
         r = np.minimum(np.asarray(r, dtype=np.float64), self.rm)
         return -np.expm1(-r * r / (2.0 * self.v)) / self._truncated_mass()
 
+    def cdf_plane(self, r):
+        """Radial CDF of the untruncated lobe (peers that truncate elsewhere use it)."""
+        r = np.asarray(r, dtype=np.float64)
+        return -np.expm1(-r * r / (2.0 * self.v))
+
+    def warp_plane(self, xi):
+        """Inverse of `cdf_plane`: a radius from the untruncated lobe."""
+        return np.sqrt(-2.0 * self.v * np.log1p(-np.asarray(xi, dtype=np.float64)))
+
     def warp(self, xi):
         # r(xi) = sqrt(-2 v log(1 - xi (1 - exp(-Rm^2 / 2v)))), SPEC §2.
         xi = np.asarray(xi, dtype=np.float64)
@@ -97,6 +106,12 @@ class CubicLobe:
         x = np.clip(np.asarray(r, dtype=np.float64) / self.R_max, 0.0, 1.0)
         return self._cdf_unit(x)
 
+    def cdf_plane(self, r):
+        return self.cdf(r)  # compact support: truncation changes nothing
+
+    def warp_plane(self, xi):
+        return self.warp(xi)
+
     def warp(self, xi):
         xi = np.asarray(xi, dtype=np.float64)
         x = solve_monotone(self._cdf_unit, lambda x: 20.0 * x * (1.0 - x) ** 3, xi, 0.0, 1.0,
@@ -125,9 +140,10 @@ class BurleyLobe:
         return -0.25 * np.expm1(-x) - 0.75 * np.expm1(-x / 3.0)
 
     def R(self, d):
-        d = np.asarray(d, dtype=np.float64)
-        with np.errstate(divide="ignore"):
-            return (np.exp(-d / self.d) + np.exp(-d / (3.0 * self.d))) / (8.0 * math.pi * self.d * d)
+        # The 1/r singularity is clamped 200 decades below d, where no sample lands but
+        # r = 0 itself would give inf/inf in f/p.
+        d = np.maximum(np.asarray(d, dtype=np.float64), 1e-200 * self.d)
+        return (np.exp(-d / self.d) + np.exp(-d / (3.0 * self.d))) / (8.0 * math.pi * self.d * d)
 
     def pdf_disk(self, r):
         r = np.asarray(r, dtype=np.float64)
@@ -136,6 +152,17 @@ class BurleyLobe:
     def cdf(self, r):
         x = np.clip(np.asarray(r, dtype=np.float64) / self.d, 0.0, BURLEY_RM_FACTOR)
         return self._cdf_inf(x) / self._cdf_inf(BURLEY_RM_FACTOR)
+
+    def cdf_plane(self, r):
+        return self._cdf_inf(np.asarray(r, dtype=np.float64) / self.d)
+
+    def warp_plane(self, xi):
+        xi = np.asarray(xi, dtype=np.float64)
+        # 1 - F(x) >= 3/4 e^{-x/3} bounds the root by 3 log(3 / (4 (1 - xi))).
+        hi = 3.0 * np.log(0.75 / np.maximum(1.0 - xi, 2.0**-60)) + 1.0
+        x = solve_monotone(self._cdf_inf, lambda x: 0.25 * (np.exp(-x) + np.exp(-x / 3.0)), xi, 0.0, hi,
+                           x0=2.0 * xi)
+        return x * self.d
 
     def warp(self, xi):
         xi = np.asarray(xi, dtype=np.float64)

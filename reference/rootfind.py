@@ -33,15 +33,16 @@ def solve_monotone(f, df, y, lo, hi, x0):
     ndarray
         The roots, float64, each within a few ulps of the true root.
     """
-    y = np.asarray(y, dtype=np.float64)
-    lo = np.full_like(y, lo)
-    hi = np.full_like(y, hi)
-    x = np.clip(np.asarray(x0, dtype=np.float64), lo, hi)
+    shape = np.shape(y)
+    y = np.atleast_1d(np.asarray(y, dtype=np.float64))
+    lo = np.array(np.broadcast_to(lo, y.shape), dtype=np.float64)
+    hi = np.array(np.broadcast_to(hi, y.shape), dtype=np.float64)
+    x = np.clip(np.broadcast_to(np.asarray(x0, dtype=np.float64), y.shape), lo, hi)
     active = np.ones(y.shape, dtype=bool)
     for _ in range(MAX_ITERATIONS):
         idx = np.nonzero(active)
         if idx[0].size == 0:
-            return x
+            return x.reshape(shape)
         xa, ya, la, ha = x[idx], y[idx], lo[idx], hi[idx]
         residual = f(xa) - ya
         la = np.where(residual <= 0, xa, la)

@@ -17,6 +17,8 @@ AXIS_PMFS = {
 LOBE_MODES = ("mis", "single")
 HIT_MODES = ("all", "uniform-one", "reservoir-4")
 UNIFORM_DISK = "uniform-disk"
+# Published implementations reproduced as named strategies (issue 8; reference/peers.py).
+PEERS = ("pbrt-v3", "cycles-2.8", "appleseed")
 
 
 @dataclass(frozen=True)
@@ -27,6 +29,7 @@ class Strategy:
     lobe: str = "mis"
     hits: str = "all"
     baseline: bool = False  # True for the uniform-disk baseline
+    peer: str | None = None  # one of PEERS: a published renderer's estimator, as shipped
 
     def __post_init__(self):
         if self.axis not in AXIS_PMFS:
@@ -37,23 +40,33 @@ class Strategy:
             raise InputError("--hits", f"must be one of {', '.join(HIT_MODES)}, got {self.hits!r}")
         if self.baseline and (self.axis, self.lobe, self.hits) != ("normal", "mis", "all"):
             raise InputError("--strategy", "uniform-disk fixes axis normal, lobe mis, hits all")
+        if self.peer is not None and self.peer not in PEERS:
+            raise InputError("--strategy", f"unknown peer {self.peer!r} (known: {', '.join(PEERS)})")
 
     @classmethod
     def uniform_disk(cls) -> "Strategy":
         return cls("normal", "mis", "all", baseline=True)
 
     @classmethod
+    def peer_strategy(cls, peer: str) -> "Strategy":
+        return cls("mis-pbrt", "mis", "all", peer=peer)
+
+    @classmethod
     def parse(cls, name: str) -> "Strategy":
-        """Inverse of `name`: ``uniform-disk`` or ``AXIS/LOBE/HITS``."""
+        """Inverse of `name`: ``uniform-disk``, a peer name, or ``AXIS/LOBE/HITS``."""
         if name == UNIFORM_DISK:
             return cls.uniform_disk()
+        if name in PEERS:
+            return cls.peer_strategy(name)
         parts = name.split("/")
         if len(parts) != 3:
-            raise InputError("strategy", f"expected 'uniform-disk' or 'AXIS/LOBE/HITS', got {name!r}")
+            raise InputError("strategy", f"expected 'uniform-disk', one of {', '.join(PEERS)} or 'AXIS/LOBE/HITS', got {name!r}")
         return cls(*parts)
 
     @property
     def name(self) -> str:
+        if self.peer is not None:
+            return self.peer
         return UNIFORM_DISK if self.baseline else f"{self.axis}/{self.lobe}/{self.hits}"
 
     @property
@@ -62,5 +75,6 @@ class Strategy:
 
     @property
     def biased_by_construction(self) -> bool:
-        """Axis `normal` misses faces perpendicular to N; all others are unbiased (SPEC §3)."""
-        return False
+        """Peers deviate from SPEC §3 by construction (docs/peers.md). Axis `normal` is unbiased
+        by construction but misses faces perpendicular to N, a bias of the scene, not the formula."""
+        return self.peer is not None

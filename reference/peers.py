@@ -1,0 +1,205 @@
+"""Peer strategies: the disk-probe estimators that pbrt-v3, Cycles 2.8 and appleseed ship (issue 8).
+
+Each reproduces its renderer's sampling and weighting choices (docs/peers.md,
+with the source file, function and commit of every formula) applied to the
+SPEC §1 integrand f_c(x) = R_c(|x-P|) E_c(x), so that what they compute
+differs from L_c(P) only by their estimator's own deviation. All three are
+biased by construction:
+
+- pbrt-v3: per-channel r_max and a pdf without the 1[|x-P| < r_max] cut (darker);
+- cycles-2.8: a lobe denominator at the chosen axis's radius without the cut
+  (darker), and Burley's pdf and eval as radial densities (brighter off-plane);
+- appleseed: one shared Rmax and a 1/0.999 scale on every lobe's pdf (<= 0.1% darker).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import optimize
+
+from reference.estimator import choose_index, lobe_integrand, probe_crossings, select_hits
+from reference.frame import cycles_basis, orthonormal_basis
+from reference.lighting import irradiance
+from reference.lobes import BurleyLobe, GaussianLobe
+from reference.profile import Profile
+from suites.errors import InputError
+
+# All three split the axes 1/2 (N), 1/4 (T), 1/4 (B).
+PEER_AXIS_PMF = np.array([0.5, 0.25, 0.25])
+# pbrt-v3 bssrdf.cpp Sample_Sp: rMax = Sample_Sr(ch, 0.999f).
+PBRT_RMAX_QUANTILE = 0.999
+# appleseed gaussianbssrdf.cpp: RmaxFactor^2 = -2 ln(1 - 0.999).
+APPLESEED_RMAX2_CONSTANT = -2.0 * math.log(1.0 - 0.999)
+# Cycles bssrdf.h: BURLEY_TRUNCATE_CDF, the mass of the radial Burley profile below 16 d.
+CYCLES_BURLEY_TRUNCATE_CDF = 0.9963790093708328
+
+
+def peer_contributions(scene, profile: Profile, peer: str, p, n, spp: int, rng) -> np.ndarray:
+    """Per-sample sums at point `p` with normal `n` for a named peer, shape (spp, 3)."""
+    return {"pbrt-v3": pbrt_v3, "cycles-2.8": cycles_28, "appleseed": appleseed}[peer](
+        scene, profile, np.asarray(p, dtype=np.float64), np.asarray(n, dtype=np.float64), spp, rng)
+
+
+def _frame(n, basis):
+    t, b = basis(n)
+    return np.stack([n, t, b])
+
+
+def _radii_and_cosines(frame, p, hits, normals):
+    """r_a(x), the distance from each axis line, and |a . n(x)|: shapes (spp, hits, 3)."""
+    offset = hits - p
+    d2 = np.sum(offset**2, axis=-1)
+    along = offset @ frame.T
+    r = np.sqrt(np.maximum(d2[..., None] - along**2, 0.0))
+    return r, np.abs(normals @ frame.T)
+
+
+def _ratio(numerator, density, valid):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where((valid & (density > 0))[..., None], numerator / density[..., None], 0.0)
+
+
+# --- pbrt-v3 -----------------------------------------------------------------------------------
+
+def pbrt_channel_rmax(profile: Profile) -> np.ndarray:
+    """r_max per channel: the 0.999 quantile of the channel's untruncated radial CDF (NaN if empty)."""
+    totals = profile.weights.sum(axis=0)
+    out = np.full(3, np.nan)
+    for c in np.nonzero(totals > 0)[0]:
+        cdf = lambda r: sum(w * float(lobe.cdf_plane(r)) for lobe, w in zip(profile.lobes, profile.weights[:, c]))
+        hi = max(lobe.warp_plane(PBRT_RMAX_QUANTILE) for lobe in profile.lobes)
+        out[c] = optimize.brentq(lambda r: cdf(r) / totals[c] - PBRT_RMAX_QUANTILE, 0.0, float(hi) * 1.01,
+                                 xtol=1e-15, rtol=4 * np.finfo(float).eps)
+    return out
+
+
+def pbrt_v3(scene, profile, p, n, spp, rng):
+    """pbrt-v3 SeparableBSSRDF::Sample_Sp / Pdf_Sp (src/core/bssrdf.cpp, mmp/pbrt-v3 a05eb56).
+
+    Axis 1/2, 1/4, 1/4; channel uniform (1/3); r from the channel's untruncated
+    profile, lost when r > r_max(ch); one hit chosen uniformly, x n_found;
+    pdf = sum_a pi_a |a.n| sum_ch (1/3) pdf_ch(r_a), untruncated and uncut.
+    """
+    frame = _frame(n, orthonormal_basis)
+    totals = profile.weights.sum(axis=0)
+    rmax = pbrt_channel_rmax(profile)
+    u = rng.random((spp, 5))
+    axis = choose_index(PEER_AXIS_PMF, u[:, 0])
+    channel = np.minimum((u[:, 1] * 3).astype(int), 2)
+    lobe = np.zeros(spp, dtype=int)
+    for c in range(3):
+        rows = channel == c
+        if totals[c] > 0:
+            lobe[rows] = choose_index(profile.weights[:, c], u[rows, 2])
+    r = np.empty(spp)
+    for k, lobe_k in enumerate(profile.lobes):
+        rows = lobe == k
+        r[rows] = lobe_k.warp_plane(u[rows, 3])
+    reach = np.nan_to_num(rmax[channel], nan=0.0)
+    kept = r <= reach
+    half = np.sqrt(np.maximum(reach**2 - r**2, 0.0))
+    hits, normals, valid = probe_crossings(scene, frame, p, axis, np.where(kept, r, 0.0),
+                                           2.0 * np.pi * u[:, 4], half)
+    valid &= kept[:, None]
+    f = lobe_integrand(scene, profile, p, hits, normals, valid).sum(axis=2)
+    r_a, cos_a = _radii_and_cosines(frame, p, hits, normals)
+    lobe_area = np.stack([lobe_k.R(r_a) for lobe_k in profile.lobes], axis=-1)           # (spp, h, 3, K)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        channel_pdf = np.where(totals > 0, (lobe_area @ profile.weights) / totals, 0.0)  # (spp, h, 3a, 3c)
+    pdf = np.einsum("a,sha,shac->sh", PEER_AXIS_PMF, cos_a, channel_pdf) / 3.0
+    return select_hits(_ratio(f, pdf, valid), valid, "uniform-one", rng.random(valid.shape))
+
+
+# --- Cycles 2.8 --------------------------------------------------------------------------------
+
+def cycles_kernel(lobe, r) -> tuple[np.ndarray, np.ndarray]:
+    """Cycles' `bssrdf_eval` and `bssrdf_pdf` for one lobe (kernel/closure/bssrdf.h, Blender 2.8x).
+
+    Gaussian and cubic are area densities; Burley's are radial (2 pi r R(r)).
+    """
+    r = np.asarray(r, dtype=np.float64)
+    inside = r < lobe.rm
+    if isinstance(lobe, BurleyLobe):
+        radial = (np.exp(-r / lobe.d) + np.exp(-r / (3.0 * lobe.d))) / (4.0 * lobe.d)
+        value = np.where(inside, radial, 0.0)
+        return value, value / CYCLES_BURLEY_TRUNCATE_CDF
+    value = np.where(inside, lobe.R(r), 0.0)
+    if isinstance(lobe, GaussianLobe):
+        return value, value / -math.expm1(-0.5 * 12.46)
+    return value, value
+
+
+def cycles_28(scene, profile, p, n, spp, rng):
+    """Cycles 2.8 subsurface_scatter_disk / subsurface_scatter_eval (kernel_subsurface.h).
+
+    Frame make_orthonormals(Ng); axis 1/2, 1/4, 1/4; closure (our lobe) by its mean
+    weight; r from the lobe truncated at its Rm; each of <= 4 hits weighted by
+    sum_k w K_k(d) / sum_k q_k K_k(r) x pi_a |a.n| / sum_b (pi_b |b.n|)^2 (power
+    heuristic on the axis pick alone); r is the sampled radius, for every lobe.
+    """
+    frame = _frame(n, cycles_basis)
+    q = profile.weights.mean(axis=1) / profile.weights.mean(axis=1).sum()
+    u = rng.random((spp, 4))
+    axis = choose_index(PEER_AXIS_PMF, u[:, 0])
+    lobe = choose_index(q, u[:, 1])
+    r = np.empty(spp)
+    for k, lobe_k in enumerate(profile.lobes):
+        rows = lobe == k
+        r[rows] = lobe_k.warp(u[rows, 2])
+    rm = profile.rm[lobe]
+    hits, normals, valid = probe_crossings(scene, frame, p, axis, r, 2.0 * np.pi * u[:, 3], np.sqrt(rm**2 - r**2))
+    d = np.linalg.norm(hits - p, axis=-1)
+    evals = np.stack([cycles_kernel(lobe_k, d)[0] for lobe_k in profile.lobes], axis=-1)   # (spp, h, K)
+    pdfs = np.stack([cycles_kernel(lobe_k, r)[1] for lobe_k in profile.lobes], axis=-1)    # (spp, K)
+    e = irradiance(scene, hits.reshape(-1, 3), normals.reshape(-1, 3)).reshape(hits.shape)
+    numerator = np.where(valid[..., None], (evals @ profile.weights) * e, 0.0)
+    _, cos_a = _radii_and_cosines(frame, p, hits, normals)
+    pick = PEER_AXIS_PMF * cos_a
+    mis = pick[np.arange(spp), :, axis] / np.maximum(np.sum(pick**2, axis=-1), 1e-300)
+    density = (pdfs @ q)[:, None] / np.where(mis > 0, mis, np.inf)
+    per_hit = _ratio(numerator, density, valid)
+    return select_hits(per_hit, valid, "reservoir-4", rng.random(valid.shape))
+
+
+# --- appleseed ---------------------------------------------------------------------------------
+
+def appleseed_rmax(profile: Profile) -> float:
+    """The Rmax that every lobe shares: sqrt(13.8155 v_max) (gaussianbssrdf.cpp prepare_inputs)."""
+    if not all(isinstance(lobe, GaussianLobe) for lobe in profile.lobes):
+        raise InputError("--strategy", "appleseed's Gaussian BSSRDF models Gaussian lobes only")
+    return math.sqrt(APPLESEED_RMAX2_CONSTANT * max(lobe.v for lobe in profile.lobes))
+
+
+def appleseed(scene, profile, p, n, spp, rng):
+    """appleseed SeparableBSSRDF::do_sample + GaussianBSSRDF (separablebssrdf.cpp bac706e).
+
+    One Rmax for all lobes; lobe by q_k (appleseed picks channels by reflectance);
+    r from lobe k truncated at Rmax; one hit chosen uniformly among the first 16;
+    weight f w_a n / P_a with P_b = pi_b |b.n| sum_k q_k G_k(r_b) / 0.999 and the
+    power heuristic w_a = P_a^2 / sum_b P_b^2.
+    """
+    frame = _frame(n, orthonormal_basis)
+    rmax = appleseed_rmax(profile)
+    q = profile.lobe_pmf
+    u = rng.random((spp, 4))
+    axis = choose_index(PEER_AXIS_PMF, u[:, 0])
+    lobe = choose_index(q, u[:, 1])
+    r = np.empty(spp)
+    for k, lobe_k in enumerate(profile.lobes):
+        rows = lobe == k
+        r[rows] = np.sqrt(-2.0 * lobe_k.v * np.log1p(u[rows, 2] * math.expm1(-rmax**2 / (2.0 * lobe_k.v))))
+    r = np.minimum(r, np.nextafter(rmax, 0.0))
+    hits, normals, valid = probe_crossings(scene, frame, p, axis, r, 2.0 * np.pi * u[:, 3], np.sqrt(rmax**2 - r**2))
+    valid[:, 16:] = False
+    f = lobe_integrand(scene, profile, p, hits, normals, valid).sum(axis=2)
+    r_a, cos_a = _radii_and_cosines(frame, p, hits, normals)
+    radial = np.stack([lobe_k.R(r_a) for lobe_k in profile.lobes], axis=-1) @ q / PBRT_RMAX_QUANTILE
+    strategy_pdf = PEER_AXIS_PMF * cos_a * np.where(r_a <= rmax, radial, 0.0)        # P_b, (spp, h, 3)
+    rows = np.arange(spp)
+    chosen = strategy_pdf[rows, :, axis]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        weight_over_pdf = np.where(chosen > 0, chosen / np.sum(strategy_pdf**2, axis=-1), 0.0)
+    per_hit = np.where(valid[..., None], f * weight_over_pdf[..., None], 0.0)
+    return select_hits(per_hit, valid, "uniform-one", rng.random(valid.shape))
