@@ -22,10 +22,12 @@ test: $(STAMP)
 	$(PY) -m pytest -q --benchmark-disable -p no:cacheprovider tests
 
 bench: $(STAMP)
-	$(PY) -m pytest -q tests/benchmarks --benchmark-only --benchmark-autosave
+	$(PY) -m pytest -q tests/benchmarks --benchmark-only --benchmark-autosave --benchmark-save-data
 
 nightly: $(STAMP)
 	$(BENCH) run nightly --store $(STORE)
+	$(PY) -m pytest -q tests/benchmarks --benchmark-only --benchmark-autosave --benchmark-save-data
+	$(BENCH) report latest --suite nightly --baseline previous --store $(STORE) --out results/report-nightly --fail-on-regression
 
 clean:
 	rm -rf $(VENV) .benchmarks results

@@ -1,0 +1,57 @@
+"""`bssrdf-bench report RUN_ID --out DIR`: write a run's static HTML report (and test it against a baseline)."""
+
+from __future__ import annotations
+
+import sys
+
+HELP = "write the HTML report of a run, optionally with the regressions against a baseline run"
+DEFAULT_STORE = "results/bssrdf.sqlite"
+EXIT_REGRESSION = 1
+
+
+def add_arguments(parser):
+    parser.add_argument("run_id", metavar="RUN_ID", help="the run to report, or 'latest' (newest run, see --suite)")
+    parser.add_argument("--out", required=True, help="directory of the site (replaced as a whole)")
+    parser.add_argument("--store", default=DEFAULT_STORE, help=f"SQLite results store (default {DEFAULT_STORE})")
+    parser.add_argument("--suite", help="with RUN_ID 'latest': the newest run of this suite")
+    parser.add_argument("--baseline", help="run to compare with: a run id, or 'previous' (the suite's run before this one)")
+    parser.add_argument("--benchmarks", default=".benchmarks",
+                        help="pytest-benchmark autosave directory (default .benchmarks)")
+    parser.add_argument("--fit", action="append", metavar="JSON",
+                        help="profile-fit / model-error JSON summary to show (repeatable; "
+                             "default: <store dir>/profile-fit/*.json)")
+    parser.add_argument("--alpha", type=float, default=0.01,
+                        help="family-wise false-positive rate of the regression tests (default 0.01)")
+    parser.add_argument("--fail-on-regression", action="store_true",
+                        help=f"exit {EXIT_REGRESSION} when a regression against the baseline is flagged")
+
+
+def run(args) -> int:
+    from reports.site import resolve_run, write_site
+    from suites.errors import InputError
+    from suites.store import Store
+
+    if not 0 < args.alpha < 1:
+        raise InputError("--alpha", f"must be in (0, 1), got {args.alpha}")
+    run_id = args.run_id
+    if run_id == "latest":
+        store = Store(args.store, create=False)
+        try:
+            run_id = resolve_run(store, run_id, args.suite)
+        finally:
+            store.close()
+    index, comparison = write_site(args.store, run_id, args.out, baseline=args.baseline,
+                                   benchmarks_dir=args.benchmarks, fit_files=args.fit, alpha=args.alpha)
+    if comparison is None:
+        print(f"run {run_id}: no baseline" + (" (no earlier run of its suite)" if args.baseline == "previous" else ""))
+    else:
+        regressions = comparison.regressions
+        print(f"run {run_id}: {len(comparison.changes)} tests against the baseline, {len(regressions)} regressions "
+              f"(family-wise alpha {comparison.alpha:g})")
+        for c in regressions:
+            print(f"  REGRESSION {c.quantity}: {c.subject}: {c.old:.4g} -> {c.new:.4g} ({c.test}, p = {c.p:.3g})")
+    print(index)
+    if args.fail_on_regression and comparison is not None and comparison.regressions:
+        print(f"bssrdf-bench report: {len(comparison.regressions)} regressions flagged", file=sys.stderr)
+        return EXIT_REGRESSION
+    return 0

@@ -1,0 +1,165 @@
+"""Per-pixel maps of one job for the report: what each grid panel shows, as numbers.
+
+The report ships these maps as float32 arrays and the page colours them
+(so exposure and zoom change without a round trip); the colour maps are
+tables built here and sent to the page, so the colour bars (PNG, written
+here) and the panels use the same colours.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+from scipy import stats
+
+from reference.exr import read_exr
+
+RELATIVE_EPS = 1e-2  # SPEC §6: relMSE = mean (img - ref)^2 / (ref^2 + eps); the error map uses the same eps
+
+# viridis (matplotlib's perceptually uniform map), sampled at 0, 0.1, ..., 1
+_VIRIDIS = np.array([
+    [0.267004, 0.004874, 0.329415], [0.282623, 0.140926, 0.457517], [0.253935, 0.265254, 0.529983],
+    [0.206756, 0.371758, 0.553117], [0.163625, 0.471133, 0.558148], [0.127568, 0.566949, 0.550556],
+    [0.134692, 0.658636, 0.517649], [0.266941, 0.748751, 0.440573], [0.477504, 0.821444, 0.323195],
+    [0.741388, 0.873449, 0.149561], [0.993248, 0.906157, 0.143936]])
+# a blue-white-red diverging map (negative error blue, positive red), after ColorBrewer RdBu
+_RDBU = np.array([
+    [0.019608, 0.188235, 0.380392], [0.129412, 0.400000, 0.674510], [0.262745, 0.576471, 0.764706],
+    [0.572549, 0.772549, 0.870588], [0.819608, 0.898039, 0.941176], [0.968627, 0.968627, 0.968627],
+    [0.992157, 0.858824, 0.780392], [0.956863, 0.647059, 0.509804], [0.839216, 0.376471, 0.301961],
+    [0.698039, 0.094118, 0.168627], [0.403922, 0.000000, 0.121569]])
+
+
+def colour_table(name: str, n: int = 256) -> np.ndarray:
+    """An ``(n, 3)`` uint8 table of the colour map ``name`` (``viridis`` or ``rdbu``), linear between its stops."""
+    stops = {"viridis": _VIRIDIS, "rdbu": _RDBU}[name]
+    t = np.linspace(0.0, 1.0, n)
+    at = np.linspace(0.0, 1.0, len(stops))
+    rgb = np.stack([np.interp(t, at, stops[:, c]) for c in range(3)], axis=-1)
+    return np.round(rgb * 255).astype(np.uint8)
+
+
+def colour_bar_png(name: str, width: int = 256, height: int = 12) -> bytes:
+    """A horizontal colour bar of map ``name`` as PNG bytes (low values on the left)."""
+    row = colour_table(name, width)[None, :, :]
+    buf = io.BytesIO()
+    Image.fromarray(np.repeat(row, height, axis=0), "RGB").save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def srgb_encode(linear: np.ndarray) -> np.ndarray:
+    """The sRGB transfer function (IEC 61966-2-1) of linear values clipped to [0, 1]."""
+    x = np.clip(linear, 0.0, 1.0)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+
+
+def tone_map(rgb: np.ndarray, exposure: float = 0.0) -> np.ndarray:
+    """Linear radiance to display [0, 1]: scale by ``2**exposure``, clip, sRGB (what the page's slider does)."""
+    return srgb_encode(np.asarray(rgb, dtype=np.float64) * 2.0 ** exposure)
+
+
+def relative_error(mean: np.ndarray, ref: np.ndarray, eps: float = RELATIVE_EPS) -> np.ndarray:
+    """Signed relative error ``(img - ref) / sqrt(ref^2 + eps)``: its square averaged is relMSE (SPEC §6)."""
+    return (mean - ref) / np.sqrt(ref * ref + eps)
+
+
+@dataclass
+class BiasMap:
+    """Per-pixel bias test: ``sign`` is +1/-1 where the bias is significant, 0 elsewhere."""
+
+    z: np.ndarray         # (H, W, 3) (mean - ref) / sqrt(var + var_ref)
+    sign: np.ndarray      # (H, W) int8
+    alpha_pixel: float    # the per-test level after Šidák correction
+    tests: int            # pixel-channels tested
+    untested: int         # masked pixel-channels not tested (zero or non-finite variance)
+
+
+def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int | None = None) -> BiasMap:
+    """Where the bias ``mean - ref`` is significant, Šidák-corrected over every tested pixel-channel.
+
+    Each pixel-channel is a two-sided test of ``mean = ref`` on ``z = (mean - ref) / sqrt(var + var_ref)``
+    (``var`` is the variance of the mean; ``var_ref`` that of a Monte Carlo ground truth, 0 for
+    an exact image): Student's t with ``spp - 1`` degrees of freedom when ``spp`` is given (the
+    variance comes from the same samples, as in `reports.metrics.bias_test`), normal otherwise.
+    With heavy-tailed samples at low spp the sample mean is skewed and the test's level is only
+    approximate. The per-test level is ``1 - (1 - alpha)**(1/m)`` over the ``m`` tested
+    pixel-channels (Šidák), so an unbiased image shows a significant pixel with probability
+    at most ``alpha`` (1% by default).
+
+    A pixel-channel with zero variance is not tested (``untested``): all its samples were equal,
+    which at low spp is as likely a run of zero-valued samples near a shadow edge as a
+    deterministic error, and no test of the mean exists without a variance. The error map
+    still shows it.
+    """
+    var_total = var + (0.0 if var_ref is None else var_ref)
+    diff = mean - ref
+    tested = mask[..., None] & (var_total > 0) & np.isfinite(var_total) & np.isfinite(diff)
+    m = int(tested.sum())
+    alpha_pixel = 1.0 - (1.0 - alpha) ** (1.0 / max(m, 1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = np.where(tested, diff / np.sqrt(np.where(tested, var_total, 1.0)), 0.0)
+    tail = stats.t(df=spp - 1).sf if spp is not None and spp >= 2 else stats.norm.sf
+    significant = (2 * tail(np.abs(z)) < alpha_pixel) & tested
+    # a pixel is marked with the sign of its most significant channel
+    channel = np.argmax(np.where(significant, np.abs(z), -1.0), axis=-1)[..., None]
+    signed = np.take_along_axis(diff, channel, axis=-1)[..., 0]
+    sign = np.where(significant.any(axis=-1), np.sign(signed), 0).astype(np.int8)
+    untested = int((mask[..., None] & ~tested).sum())
+    return BiasMap(z=z, sign=sign, alpha_pixel=alpha_pixel, tests=m, untested=untested)
+
+
+def encode_array(a: np.ndarray, dtype=np.float32) -> str:
+    """Little-endian raw bytes of ``a`` as base64 (the page decodes it into a typed array).
+
+    ``float16`` halves the page's size (3 significant digits, enough to colour and to read a
+    pixel); the tables and tests use the float32/float64 values.
+    """
+    return base64.b64encode(np.ascontiguousarray(a, dtype=np.dtype(dtype).newbyteorder("<")).tobytes()).decode("ascii")
+
+
+def half_scale(a: np.ndarray) -> float:
+    """A power of two that brings the largest finite ``|a|`` to at most 1, so ``a / scale`` fits float16."""
+    finite = np.abs(a[np.isfinite(a)])
+    top = float(finite.max()) if finite.size else 0.0
+    return float(2.0 ** np.ceil(np.log2(top))) if top > 0 else 1.0
+
+
+@dataclass
+class JobImages:
+    """A job's render and its reference, as (H, W, 3) float64 arrays and an (H, W) mask."""
+
+    mean: np.ndarray
+    var: np.ndarray
+    mask: np.ndarray
+    ref: np.ndarray | None = None
+    var_ref: np.ndarray | None = None  # a Monte Carlo ground truth's variance; None for an exact image
+
+
+def _rgb(channels: dict, prefix: str = "") -> np.ndarray | None:
+    names = [f"{prefix}{c}" for c in "RGB"]
+    if not all(n in channels for n in names):
+        return None
+    return np.stack([channels[n].astype(np.float64) for n in names], axis=-1)
+
+
+def load_job_images(store_dir, image_path, exact_path=None) -> JobImages:
+    """Read a job's EXR (channels R, G, B, var.R, var.G, var.B, mask) and its exact/ground-truth EXR.
+
+    Paths are relative to ``store_dir``. The mask is the render's mask and, with a
+    reference, the reference's mask too.
+    """
+    ch, _ = read_exr(Path(store_dir) / image_path)
+    mean, var = _rgb(ch), _rgb(ch, "var.")
+    mask = ch["mask"] > 0.5 if "mask" in ch else np.ones(mean.shape[:2], bool)
+    ref = var_ref = None
+    if exact_path:
+        ech, _ = read_exr(Path(store_dir) / exact_path)
+        ref, var_ref = _rgb(ech), _rgb(ech, "var.")
+        if "mask" in ech:
+            mask = mask & (ech["mask"] > 0.5)
+    return JobImages(mean=mean, var=var, mask=mask, ref=ref, var_ref=var_ref)

@@ -1,0 +1,93 @@
+"""The report's sections and command, read from the written HTML (no browser: see test_report_browser)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from reports.html.history import history_section
+from reports.images import bias_map
+from reports.site import write_site
+from suites.store import Store
+from tests.cli import bench
+from reference.exr import write_exr
+from tests.test_report_data import add_run, exact_image, render
+
+HOSTILE = '<img src=x onerror="alert(1)">'
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """A stability run (one job refused with a hostile message) with a peer strategy and a fit summary."""
+    root = tmp_path_factory.mktemp("site")
+    store = Store(root / "bssrdf.sqlite")
+    add_run(store, "stab", seed=1, suite="stability", scenes=("corner",), spps=(16,),
+            strategies=("mis-uniform/mis/all", "pbrt-v3"),
+            failed=[("corner", "embree", "mis-uniform/mis/all@1e6", f"InputError: float32 cannot resolve {HOSTILE}")])
+    store.close()
+    (root / "profile-fit").mkdir()
+    (root / "profile-fit" / "fit.json").write_text(json.dumps({"sphere": {"rel_error": 0.012, HOSTILE: 1}}))
+    exact, mask = exact_image()  # a model-error directory as `bssrdf-bench model-error --out` writes it
+    for name, seed in (("ground_truth", 1), ("bssrdf", 2)):
+        write_exr(root / "model-error" / "plane" / f"{name}.exr", render(exact, mask, 64, np.random.default_rng(seed)).channels(), {})
+    (root / "model-error" / "summary.json").write_text(json.dumps(
+        {"medium": "sigma_t=20", "strategy": "mis-uniform/mis/all", "spp": 64, "bssrdf_spp": 64,
+         "scenes": {"plane": {"relmse": 0.004, "max_error_pixel": [3, 4]}}}))
+    index, _ = write_site(root / "bssrdf.sqlite", "stab", root / "out", benchmarks_dir=root / "none")
+    return root, index.read_text()
+
+
+def test_stability_peers_and_fit_sections_render_their_data(site):
+    """The hard-case table, the peers table with a sentence for the biased pbrt-v3, and the fit JSON as a table."""
+    _, html = site
+    stability = html[html.index('id="stability"'):html.index('id="peers"')]
+    assert "refused" in stability and "float32 cannot resolve" in stability
+    peers = html[html.index('id="peers"'):html.index('id="benchmarks"')]
+    assert "pbrt-v3" in peers and "Measured deviations" in peers
+    fit = html[html.index('id="fit"'):html.index('id="regressions"')]
+    assert "rel_error" in fit and "0.012" in fit
+    assert "model error against sigma_t=20" in fit and fit.count('class="panel"') == 4 + 2  # the ground truth has no error maps
+
+
+def test_text_from_files_is_escaped_everywhere(site):
+    """An error message and a JSON key carrying markup appear only escaped; the raw tag never."""
+    _, html = site
+    assert HOSTILE not in html
+    assert html.count("&lt;img src=x onerror=&quot;alert(1)&quot;&gt;") >= 3  # stability, failed jobs, fit
+
+
+def test_commit_subject_is_escaped():
+    """A commit message from git is text, not markup."""
+    out = history_section([({"run_id": "r", "git_commit": "abc"}, pd.DataFrame({"status": []}))],
+                          {"abc": "<script>x()</script>"})
+    assert "<script>" not in out and "&lt;script&gt;x()&lt;/script&gt;" in out
+
+
+def test_bad_input_exits_2_and_keeps_the_old_report(site):
+    """An unknown baseline is one line on stderr, exit 2, and the site already written is left as it was."""
+    root, html = site
+    done = bench("report", "stab", "--baseline", "nope", "--store", root / "bssrdf.sqlite", "--out", root / "out")
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "nope" in done.stderr
+    assert (root / "out" / "index.html").read_text() == html
+    missing = bench("report", "x", "--store", root / "absent.sqlite", "--out", root / "o2")
+    assert missing.returncode == 2 and not (root / "o2").exists()
+
+
+def test_bias_map_finds_the_darkened_quarter_and_nothing_else():
+    """On an unbiased 64-spp render no pixel is significant (family-wise rate 1%, fixed seed); with the right
+    quarter darkened by 30% most of that quarter is flagged too dark and nothing outside it.
+    Catches: a map without the Šidák correction (about 1% of 1,000+ pixel-channels flagged at random)
+    or one that ignores the sign."""
+    exact, mask = exact_image()
+    rng = np.random.default_rng(5)
+    fair = render(exact, mask, 64, rng)
+    assert not bias_map(fair.mean, fair.var, exact, mask, spp=64).sign.any()
+    dark = render(exact, mask, 64, rng, darken=True)
+    sign = bias_map(dark.mean, dark.var, exact, mask, spp=64).sign
+    quarter = np.zeros_like(mask)
+    quarter[:, 3 * mask.shape[1] // 4:] = True
+    lit = quarter & mask & (exact[..., 0] > 0.05)
+    assert (sign[~quarter] == 0).all() and (sign[lit] == -1).mean() > 0.5

@@ -1,0 +1,120 @@
+"""The report opened in real headless Chromium (Debian's /usr/bin/chromium, driven by Playwright).
+
+One report is written for the module: two scenes, one named ``<script>alert(1)</script>``,
+against a baseline run, with a variance regression injected on embree · mis-uniform.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from reports.site import write_site
+from suites.store import Store
+from tests.test_report_data import add_run
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARTIFACTS = Path(__file__).with_name("artifacts")
+XSS = "<script>alert(1)</script>"
+
+pytestmark = pytest.mark.skipif(not CHROMIUM.exists(), reason=f"no Chromium at {CHROMIUM} (install Debian's chromium)")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    root = tmp_path_factory.mktemp("report")
+    store = Store(root / "bssrdf.sqlite")
+    add_run(store, "base", seed=1, scenes=("sphere", XSS), started_at="2026-12-01T00:00:00")
+    add_run(store, "night", seed=2, scenes=("sphere", XSS), started_at="2026-12-02T00:00:00",
+            variance_factor={("embree", "mis-uniform/mis/all"): 1.5})
+    store.close()
+    index, comparison = write_site(root / "bssrdf.sqlite", "night", root / "site", baseline="previous",
+                                   benchmarks_dir=root / "none")
+    return index, comparison
+
+
+@pytest.fixture(scope="module")
+def page(report):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM))
+        pg = browser.new_page(viewport={"width": 1500, "height": 1100})
+        pg.problems, pg.dialogs = [], []
+        pg.on("console", lambda m: m.type in ("error", "warning") and pg.problems.append(m.text))
+        pg.on("pageerror", lambda e: pg.problems.append(str(e)))
+        pg.on("requestfailed", lambda r: pg.problems.append(f"failed to load {r.url}"))
+        pg.on("dialog", lambda d: (pg.dialogs.append(d.message), d.dismiss()))
+        pg.goto(report[0].as_uri())
+        pg.wait_for_function("window.BENCH && window.BENCH.ready", timeout=20_000)
+        yield pg
+        browser.close()
+
+
+def test_no_console_errors_and_every_image_loads(page):
+    """Every <img> decoded with a size, every panel canvas drawn, nothing logged as an error."""
+    images = page.eval_on_selector_all("img", "els => els.map(e => [e.src, e.complete && e.naturalWidth > 0])")
+    assert images and all(ok for _, ok in images), images
+    canvases = page.eval_on_selector_all(".panel canvas", "els => els.map(e => e.dataset.ready === '1')")
+    assert len(canvases) == 2 * (4 * 4 + 1) and all(canvases)
+    assert page.problems == []
+
+
+def test_screenshot_of_the_grid_with_its_colour_bar(page):
+    """Screenshots of the top of the page (the grids with their colour bars) and of the whole page are
+    saved under tests/artifacts/ (the zoom test adds report-zoomed.png)."""
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.evaluate("window.scrollTo(0, 0)")
+    page.screenshot(path=str(ARTIFACTS / "report.png"))
+    page.screenshot(path=str(ARTIFACTS / "report-full.png"), full_page=True)
+    assert (ARTIFACTS / "report.png").stat().st_size > 10_000
+
+
+def test_wheel_on_one_panel_zooms_every_panel_of_its_grid(page):
+    """A scripted wheel event over one variance panel changes the view of all the grid's panels (and the
+    flip view) to the same transform; the other scene's grid is untouched."""
+    grid = page.locator("section.scene").first
+    panel = grid.locator('.panel[data-kind="var"]').nth(1)
+    panel.scroll_into_view_if_needed()
+    box = panel.bounding_box()
+    page.mouse.move(box["x"] + box["width"] * 0.7, box["y"] + box["height"] * 0.4)
+    page.mouse.wheel(0, -400)
+    page.wait_for_timeout(100)
+    views = grid.locator(".panel .view").evaluate_all("els => els.map(e => e.style.transform)")
+    assert len(views) == 17 and len(set(views)) == 1 and "scale(" in views[0], views
+    assert float(re.search(r"scale\(([\d.]+)\)", views[0]).group(1)) > 1.5
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / "report-zoomed.png"))
+    other = page.locator("section.scene").nth(1).locator(".panel .view").evaluate_all("els => els.map(e => e.style.transform)")
+    assert all("scale" not in t or "scale(1)" in t for t in other)
+
+
+def test_hover_shows_the_pixel_in_every_row_and_keys_flip(page):
+    """Hovering a pixel fills one line per grid row with its values; key 3 flips the large view to row 3."""
+    grid = page.locator("section.scene").first
+    box = grid.locator('.panel[data-kind="mean"]').first.bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    rows = grid.locator(".pixel-values tr").evaluate_all("els => els.map(e => e.innerText)")
+    assert len(rows) == 1 + 4 and all(re.search(r"\d\.\d", r) for r in rows[1:]), rows
+    page.keyboard.press("3")
+    assert grid.locator(".flip-title").inner_text().startswith("3: ")
+
+
+def test_script_in_a_scene_name_renders_as_text(page, report):
+    """The scene named ``<script>alert(1)</script>`` is shown literally and never runs: no dialog, no
+    script element outside the page's own, and the raw name is absent from the HTML source."""
+    titles = page.locator("section.scene h3").all_inner_texts()
+    assert any(t.startswith(XSS) for t in titles), titles
+    assert page.dialogs == []
+    scripts = page.eval_on_selector_all("script", "els => els.map(e => e.getAttribute('src'))")
+    assert all(s and (s.startswith("static/") or s.startswith("data/")) for s in scripts), scripts
+    assert XSS not in report[0].read_text()
+
+
+def test_the_injected_regression_is_shown_red(page, report):
+    """The banner is red and the regression rows are marked, one per flagged change."""
+    assert "bad" in page.locator("#regression-banner").get_attribute("class")
+    flagged = page.locator("#regressions > table.changes tbody tr.regression").count()
+    assert flagged == len(report[1].regressions) > 0
