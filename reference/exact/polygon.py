@@ -2,32 +2,32 @@
 
 For a shading point P at height h above the polygon's plane, with foot Q,
 
-    I = ∫_polygon R(|x - P|) 1[|x - P| < Rm] dA = ∫_0^sqrt(Rm^2 - h^2) R(sqrt(rho^2 + h^2)) rho Θ(rho) drho
+    I = ∫_polygon R(|x - P|) 1[|x - P| < Rm] dA
+      = ∫_0^sqrt(Rm^2 - h^2) R(sqrt(rho^2 + h^2)) rho Θ(rho) drho,
 
 where Θ(rho) is the angle of the circle of radius rho about Q that lies in the
-polygon. We integrate over the 3-D distance r = sqrt(rho^2 + h^2) instead
-(rho drho = r dr):
-
-    I = ∫_h^Rm R(r) r Θ(sqrt(r^2 - h^2)) dr,
-
-which keeps R(r) r smooth for Burley's 1/r profile at any h, and has no
-square root at r = h (Θ is constant near rho = 0).
+polygon.
 
 Θ is analytic per edge. The polygon is the signed sum of the triangles
-(Q, A, B) over its edges AB (the fan decomposition behind the shoelace
-formula), and the circle's arc inside triangle (Q, A, B) is the triangle's
-angle at Q minus the arc that the edge line cuts off: the line at distance d
-from Q cuts the arc |phi - phi_n| < acos(d / rho) about its normal direction
-phi_n. With angles measured from phi_n, the triangle's angle at Q is
-[theta_A, theta_B] and
+(Q, A, B) over its edges AB (the fan behind the shoelace formula), and the
+circle's arc inside triangle (Q, A, B) is the triangle's angle at Q minus the
+arc that the edge line cuts off: the line at distance d from Q cuts the arc
+|phi - phi_n| < acos(d / rho) about its normal direction phi_n. With angles
+measured from phi_n, the triangle's angle at Q is [theta_A, theta_B] and
 
-    Θ(rho) = Σ_edges sign(AB) [ (theta_B - theta_A) - |[theta_A, theta_B] ∩ [-a, a]| ],
+    Θ(rho) = Σ_edges sign(QAB) [ (theta_B - theta_A) - |[theta_A, theta_B] ∩ [-a, a]| ],
     a = acos(min(1, d / rho)),
 
-which equals 2π minus the union of the arcs cut off by the half-planes when Q
-is inside a convex polygon, and holds for Q outside or on the boundary too.
-The integrand is smooth between the break points r(d) (where a cut starts,
-a square-root onset) and r(|V - Q|) (where a cut arc passes a vertex, a kink).
+which is 2π minus the union of the arcs cut off by the edges' half-planes when
+Q is inside a convex polygon, and holds for Q outside or on the boundary too.
+
+The integrand is smooth between the breaks rho = d (a cut starts: a
+square-root onset) and rho = |V - Q| (a cut arc passes a vertex: a kink), so
+the integral is split there. Below the first break Θ is constant and the
+integral is taken over r = sqrt(rho^2 + h^2) instead (rho drho = r dr), where
+R(r) r is smooth even for Burley's 1/r profile as h -> 0; beyond it, rho keeps
+the branch point of acos(d / rho) at rho = 0 as far from the interval as d
+(in r it would be only d^2 / 2h away).
 """
 
 from __future__ import annotations
@@ -61,13 +61,12 @@ def polygon_integral(lobe, polygon: np.ndarray, q: np.ndarray, h: np.ndarray, ru
     -------
     ndarray, shape (N,)
     """
-    a_vert = polygon
-    edge = np.roll(polygon, -1, axis=0) - a_vert
+    edge = np.roll(polygon, -1, axis=0) - polygon
     length = np.linalg.norm(edge, axis=1)
     tangent = edge / length[:, None]
     outward = np.stack([tangent[:, 1], -tangent[:, 0]], axis=1)  # outward for counter-clockwise order
 
-    rel = a_vert[None, :, :] - q[:, None, :]                     # A - Q, (N, M, 2)
+    rel = polygon[None, :, :] - q[:, None, :]                    # A - Q, (N, M, 2)
     d_signed = np.einsum("nmk,mk->nm", rel, outward)             # > 0 where Q is inside the edge's half-plane
     d = np.abs(d_signed)
     sign = np.sign(d_signed)                                     # orientation of triangle (Q, A, B)

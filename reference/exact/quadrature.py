@@ -12,7 +12,7 @@ point at or just beyond an end: ``acos(d / rho)`` behaves like
   piece is at least its own length away from the graded end, and a branch
   point at or beyond that end slows convergence only on the end piece, of
   length 2^-L (the geometric mesh of hp quadrature: Schwab, *p- and
-  hp-Finite Element Methods*, 1998, §4.4);
+  hp-Finite Element Methods*, 1998);
 - *smoothstep substitution*: inside the end piece ``x = 3u^2 - 2u^3`` so that
   ``sqrt(x)`` at an end becomes ``u sqrt(3 - 2u)``, analytic (a polynomial
   change of variables: Davis & Rabinowitz, *Methods of Numerical

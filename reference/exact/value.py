@@ -14,11 +14,11 @@ import sys
 import numpy as np
 from tqdm import tqdm
 
+from reference.exact.clip import counter_clockwise
 from reference.exact.polygon import polygon_integral
 from reference.exact.quadrature import graded_rule
 from reference.exact.scene_pieces import lit_pieces, object_faces
 from reference.exact.sphere import sphere_integral
-from reference.exact.clip import counter_clockwise
 from reference.frame import orthonormal_basis
 from reference.profile import Profile
 from reference.render import primary_hits
@@ -27,8 +27,8 @@ from suites.errors import InputError
 from suites.scene import Box, HalfSpace, Scene, Sphere
 
 # (Gauss-Legendre order, graded levels) per sub-interval; docs/exact.md has the measured errors.
-VALUE_RULE = (16, 20)
-IMAGE_RULE = (8, 6)
+VALUE_RULE = (16, 28)
+IMAGE_RULE = (6, 16)
 _CHUNK = 256  # shading points per vectorised batch (bounds the temporaries to a few MB)
 
 
