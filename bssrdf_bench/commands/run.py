@@ -1,0 +1,95 @@
+"""`bssrdf-bench run SUITE`: run a suite into the results store, then write its report."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from suites.errors import InputError
+
+HELP = "run a suite (smoke, nightly, stability, perf, or a suite file) into the results store"
+DEFAULT_STORE = "results/bssrdf.sqlite"
+
+
+def add_arguments(parser):
+    parser.add_argument("suite", metavar="SUITE", help="built-in suite name or suite TOML file")
+    parser.add_argument("--store", default=DEFAULT_STORE, help=f"SQLite results store (default {DEFAULT_STORE})")
+    parser.add_argument("--resume", metavar="RUN_ID", help="complete an interrupted run: only its missing jobs run")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDR", help="run on the Dask scheduler at ADDR (tcp://host:8786)")
+    where.add_argument("--dask-local", metavar="N", type=int, help="run on a new Dask LocalCluster of N workers")
+    where.add_argument("--workers", metavar="N", type=int, help="local process pool size (default: every core)")
+    parser.add_argument("--json", action="store_true",
+                        help='print one JSON object {"run_id", "jobs", "failed", "store", "report"} at the end')
+
+
+def _check(args):
+    for name in ("dask_local", "workers"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise InputError(f"--{name.replace('_', '-')}", f"must be at least 1, got {value}")
+
+
+def _pool(args):
+    if args.scheduler or args.dask_local:
+        from suites.executors import DaskPool
+        return DaskPool(address=args.scheduler, local=args.dask_local)
+    from suites.executors import LocalPool
+    return LocalPool(args.workers)
+
+
+def _report(store_path: Path, run_id: str) -> str | None:
+    """The reports package's site for the run, if that package provides one."""
+    try:
+        from reports.site import write_report
+    except ImportError:
+        return None
+    out_dir = store_path.parent / "reports" / run_id
+    try:
+        path = write_report(store_path, run_id, out_dir, baseline=None)
+    except Exception as exc:  # noqa: BLE001 - the results are stored; a report failure must not hide the run id
+        print(f"bssrdf-bench run: report not written: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return None
+    return str(path or out_dir)
+
+
+def summary_table(results) -> str:
+    """Per (impl, strategy): job count, failures and the mean of the main metrics."""
+    if results.empty:
+        return "(no jobs)"
+    results = results.assign(failed=results["status"].eq("failed"))
+    table = results.groupby(["impl", "strategy"], dropna=False).agg(
+        jobs=("job_key", "size"), failed=("failed", "sum"), variance_mean=("variance_mean", "mean"),
+        relmse=("relmse", "mean"), ssim=("ssim", "mean"), bias_detected=("bias_detected", "sum"),
+        seconds=("seconds", "sum"))
+    return table.to_string(float_format=lambda v: f"{v:.4g}")
+
+
+def run(args) -> int:
+    from suites.runner import run_suite
+    from suites.store import Store
+    from suites.suite import load_suite
+
+    suite = load_suite(args.suite)
+    _check(args)
+    store = Store(args.store)
+    pool = _pool(args)
+    try:
+        if not args.json:
+            print(f"suite {suite.name}: {len(suite.jobs)} jobs on {pool.describe()}, store {store.path}")
+        summary = run_suite(suite, store, pool, resume=args.resume)
+    finally:
+        pool.close()
+    report = _report(store.path, summary.run_id)
+    if args.json:
+        print(json.dumps({"run_id": summary.run_id, "jobs": summary.jobs, "failed": summary.failed,
+                          "store": str(store.path), "report": report}))
+    else:
+        if report is None:
+            print(summary_table(store.results(summary.run_id)))
+        print(f"{summary.jobs} jobs, {summary.failed} failed; results in {store.path}"
+              + (f", report {report}" if report else " (no report: the reports package has none yet)"))
+        print(summary.run_id)
+    store.close()
+    return 1 if summary.failed else 0

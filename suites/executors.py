@@ -1,0 +1,111 @@
+"""Where jobs run: a local process pool, or Dask distributed. Both offer submit / wait_any / close.
+
+Jobs are pure functions of their identity (seeds come from the job key), so
+the executor and the number of workers change only the time, never a number.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import logging
+import multiprocessing
+import os
+import signal
+from concurrent.futures.process import BrokenProcessPool
+
+
+def cpu_count() -> int:
+    """Cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _ignore_sigint():
+    """Workers leave Ctrl-C to the parent, which records the run as interrupted and stops the pool."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class LocalPool:
+    """``concurrent.futures.ProcessPoolExecutor`` over ``workers`` spawned processes (default: every core),
+    each job with ``threads`` ray-engine threads (default: cores / workers).
+
+    Processes are spawned, not forked: the parent may hold SQLite handles and
+    threads, and Dr.Jit (Mitsuba) is not fork-safe.
+    """
+
+    def __init__(self, workers: int | None = None, threads: int | None = None):
+        self.workers = workers or cpu_count()
+        self.threads = threads or max(1, cpu_count() // self.workers)  # ray-engine threads per job
+        self._pool = self._new_pool()
+
+    def _new_pool(self):
+        return cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                      initializer=_ignore_sigint)
+
+    def submit(self, fn, *args):
+        return self._pool.submit(fn, *args)
+
+    @staticmethod
+    def lost_worker(exc: BaseException) -> bool:
+        """Whether a task failed because a worker process died (the pool is then broken)."""
+        return isinstance(exc, BrokenProcessPool)
+
+    def restart(self):
+        """A fresh pool after a worker died (a broken pool accepts no more tasks)."""
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+
+    def wait_any(self, futures):
+        return cf.wait(futures, return_when=cf.FIRST_COMPLETED).done
+
+    def close(self, cancel: bool = False):
+        self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
+
+    def describe(self) -> str:
+        return f"local pool, {self.workers} workers"
+
+
+class DaskPool:
+    """Dask distributed: an existing scheduler at ``address``, or a new ``LocalCluster`` of ``local`` workers.
+
+    Each Dask worker runs one job at a time with one ray-engine thread (give
+    workers ``--nthreads 1`` on a cluster). Workers must see the store's
+    directory at the same path (a shared file system) to write images there.
+    """
+
+    threads = 1
+
+    def __init__(self, address: str | None = None, local: int | None = None):
+        from distributed import Client, LocalCluster
+        self._cluster = None
+        if local is not None:
+            self._cluster = LocalCluster(n_workers=local, threads_per_worker=1, processes=True,
+                                         dashboard_address=None, silence_logs=logging.ERROR)
+            self._client = Client(self._cluster)
+            self.workers = local
+        else:
+            self._client = Client(address, timeout="30s")
+            self.workers = sum(self._client.nthreads().values())
+        self.address = self._client.scheduler.address
+
+    def submit(self, fn, *args):
+        return self._client.submit(fn, *args, pure=False)
+
+    def wait_any(self, futures):
+        from distributed import wait
+        return wait(list(futures), return_when="FIRST_COMPLETED").done
+
+    @staticmethod
+    def lost_worker(exc: BaseException) -> bool:
+        return False  # Dask has already retried the task on other workers
+
+    def close(self, cancel: bool = False):
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+    def describe(self) -> str:
+        kind = "Dask LocalCluster" if self._cluster is not None else "Dask scheduler"
+        return f"{kind} {self.address}, {self.workers} workers"

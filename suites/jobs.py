@@ -1,0 +1,143 @@
+"""A job's identity: what it renders, its stable key, and the seed derived from it.
+
+The key is the job's identity written out (``impl=embree|scene=plane|...``);
+it names the job in the store, in exports and in resumed runs. The seed an
+implementation receives is drawn from ``SeedSequence(seed, spawn_key=hash(key))``
+(`reference.rng`), so a job gets the same random numbers on any executor,
+any worker, in any order.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from importlib import metadata
+
+from reference.rng import rng_for
+from suites.scene import Scene, load_scene, parse_scene
+
+BSSRDF_IMPLS = ("reference", "embree")
+GROUND_TRUTH_IMPLS = ("mitsuba",)
+SEED_BOUND = 2**31  # derived seeds fit a signed 32-bit int (Mitsuba takes uint32)
+
+
+def with_resolution(scene: Scene, resolution: tuple[int, int] | None) -> Scene:
+    """The scene with its camera's resolution replaced (None keeps it)."""
+    if resolution is None:
+        return scene
+    data = json.loads(json.dumps(scene.canonical))
+    data["camera"]["resolution"] = list(resolution)
+    return parse_scene(data, source=scene.source)
+
+
+def derive_seed(seed: int, identity: str) -> int:
+    """The implementation's seed for a job: SeedSequence(seed, spawn_key=hash(identity))."""
+    return int(rng_for(seed, "job", identity).integers(SEED_BOUND))
+
+
+def _code_version() -> str:
+    try:
+        return metadata.version("bssrdf-bench")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+@dataclass(frozen=True)
+class Job:
+    """One cell of a suite's grid: an implementation rendering one scene at one spp and seed.
+
+    BSSRDF implementations (`BSSRDF_IMPLS`) take a profile and a strategy;
+    the ground truth (`GROUND_TRUTH_IMPLS`) takes a medium. ``compare`` says
+    what the metrics compare against: ``exact``, ``ground-truth`` (a cached
+    render at ``reference_spp``) or ``none``. The ``*_src`` fields say where
+    a name that is a file is loaded from; they are not part of the identity.
+    """
+
+    impl: str
+    scene: str
+    spp: int
+    seed: int
+    resolution: tuple[int, int] | None = None
+    profile: str | None = None
+    strategy: str | None = None
+    medium: str | None = None
+    compare: str = "exact"
+    reference_spp: int | None = None
+    scene_src: str | None = field(default=None, compare=False)
+    profile_src: str | None = field(default=None, compare=False)
+    medium_src: str | None = field(default=None, compare=False)
+
+    @property
+    def image_identity(self) -> str:
+        """Everything that determines the image (the key without the comparison)."""
+        parts = [f"impl={self.impl}", f"scene={self.scene}"]
+        if self.resolution is not None:
+            parts.append(f"res={self.resolution[0]}x{self.resolution[1]}")
+        if self.medium is not None:
+            parts.append(f"medium={self.medium}")
+        else:
+            parts += [f"profile={self.profile}", f"strategy={self.strategy}"]
+        return "|".join(parts + [f"spp={self.spp}", f"seed={self.seed}"])
+
+    @property
+    def key(self) -> str:
+        """The stable job key: the image identity and what it is compared with."""
+        compare = self.compare if self.reference_spp is None else f"{self.compare}@{self.reference_spp}"
+        return f"{self.image_identity}|compare={compare}"
+
+    @property
+    def derived_seed(self) -> int:
+        return derive_seed(self.seed, self.image_identity)
+
+    @property
+    def params(self) -> dict:
+        """What the store keeps in the job's ``params`` column."""
+        return {"resolution": list(self.resolution) if self.resolution else None, "compare": self.compare,
+                "reference_spp": self.reference_spp, "derived_seed": self.derived_seed}
+
+    def load_scene(self) -> Scene:
+        return with_resolution(load_scene(self.scene_src or self.scene), self.resolution)
+
+    @property
+    def reference(self) -> "Reference | None":
+        """The reference image this job's metrics need, or None."""
+        if self.compare == "exact":
+            return Reference("exact", self.scene, self.resolution, profile=self.profile, scene_src=self.scene_src,
+                             profile_src=self.profile_src)
+        if self.compare == "ground-truth":
+            return Reference("ground-truth", self.scene, self.resolution, medium=self.medium,
+                             spp=self.reference_spp, scene_src=self.scene_src, medium_src=self.medium_src)
+        return None
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A reference image shared by many jobs: the exact image of (scene, profile), or a ground truth."""
+
+    kind: str  # "exact" | "ground-truth"
+    scene: str
+    resolution: tuple[int, int] | None
+    profile: str | None = None
+    medium: str | None = None
+    spp: int | None = None
+    seed: int = 0
+    scene_src: str | None = field(default=None, compare=False)
+    profile_src: str | None = field(default=None, compare=False)
+    medium_src: str | None = field(default=None, compare=False)
+
+    @property
+    def identity(self) -> str:
+        what = f"profile={self.profile}" if self.kind == "exact" else f"medium={self.medium}|spp={self.spp}"
+        res = "" if self.resolution is None else f"|res={self.resolution[0]}x{self.resolution[1]}"
+        return f"{self.kind}|scene={self.scene}{res}|{what}|seed={self.seed}"
+
+    @property
+    def derived_seed(self) -> int:
+        return derive_seed(self.seed, self.identity)
+
+    def cache_name(self, content: str) -> str:
+        """File name in the reference cache: a hash of the content (scene digest, profile or
+        medium, spp, seed, code version), so a stale reference is never reused."""
+        text = json.dumps([self.kind, content, self.spp, self.derived_seed, _code_version()])
+        return f"{self.kind}/{hashlib.sha256(text.encode()).hexdigest()[:32]}.exr"
