@@ -18,6 +18,7 @@ from PIL import Image
 from scipy import stats
 
 from reference.exr import read_exr
+from reports.metrics import t_testable
 
 RELATIVE_EPS = 1e-2  # SPEC §6: relMSE = mean (img - ref)^2 / (ref^2 + eps); the error map uses the same eps
 
@@ -99,6 +100,8 @@ def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int |
     var_total = var + (0.0 if var_ref is None else var_ref)
     diff = mean - ref
     tested = mask[..., None] & (var_total > 0) & np.isfinite(var_total) & np.isfinite(diff)
+    if spp is not None:
+        tested &= t_testable(mean, var, spp)  # the same pixels as the bias metric tests
     m = int(tested.sum())
     alpha_pixel = 1.0 - (1.0 - alpha) ** (1.0 / max(m, 1))
     with np.errstate(divide="ignore", invalid="ignore"):
