@@ -92,10 +92,10 @@ def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int |
     pixel-channels (Šidák), so an unbiased image shows a significant pixel with probability
     at most ``alpha`` (1% by default).
 
-    A pixel-channel with zero variance is not tested (``untested``): all its samples were equal,
-    which at low spp is as likely a run of zero-valued samples near a shadow edge as a
-    deterministic error, and no test of the mean exists without a variance. The error map
-    still shows it.
+    A pixel-channel is not tested (``untested``) when its variance is zero (all its samples were
+    equal: at low spp as likely a run of zeros near a shadow edge as a deterministic error) or,
+    given ``spp``, when `reports.metrics.t_testable` finds too few effective samples for a t test
+    (the rule of the bias metric). The error map still shows it.
     """
     var_total = var + (0.0 if var_ref is None else var_ref)
     diff = mean - ref

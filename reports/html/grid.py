@@ -150,7 +150,7 @@ def _row_label(row, item) -> str:
         cls = "bad" if item["sigCount"] else "good"
         sig = f'<br><span class="{cls}">{item["sigCount"]} / {item["pixels"]} px biased</span>'
         if item["untested"]:
-            sig += f'<br><small>{item["untested"]} px·ch. zero variance, untested</small>'
+            sig += f'<br><small>{item["untested"]} px·ch. untested (zero variance, or too few samples for a t test)</small>'
     return (f'<div class="rowlabel" data-row="{{r}}"><kbd>{{key}}</kbd> <b>{esc(row["impl"])}</b><br>'
             f'<span class="strategy">{esc(row["strategy"])}</span><br><small>{esc(" · ".join(bits))}</small>{sig}</div>')
 
