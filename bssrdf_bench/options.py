@@ -47,6 +47,9 @@ def point_from(text: str) -> np.ndarray:
 
 
 def spp_from(args) -> int:
-    if args.spp < 1:
-        raise InputError("--spp", f"must be >= 1, got {args.spp}")
+    """At least 2 samples: the standard error comes from the sample variance."""
+    if args.spp < 2:
+        raise InputError("--spp", f"must be >= 2 (the variance is estimated from the samples), got {args.spp}")
+    if args.seed < 0:
+        raise InputError("--seed", f"must be >= 0, got {args.seed}")
     return args.spp

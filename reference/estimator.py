@@ -109,7 +109,7 @@ def _pdf_per_lobe(profile, axis_pmf, frame, p, hits, normals) -> np.ndarray:
         if pi_a == 0:
             continue
         along = offset @ frame[a]
-        r_a = np.sqrt(np.maximum(d**2 - along**2, 0.0))  # distance from the probe axis
+        r_a = np.linalg.norm(offset - along[..., None] * frame[a], axis=-1)  # distance from the axis line
         cos = np.abs(normals @ frame[a])
         for k, lobe in enumerate(profile.lobes):
             pdf[..., k] += pi_a * cos * lobe.pdf_disk(r_a)
@@ -138,7 +138,7 @@ def select_hits(per_hit, valid, mode: str, keys) -> np.ndarray:
 
 
 def _uniform_disk(scene, profile, frame, p, u) -> np.ndarray:
-    """The baseline: D uniform on the disk of radius max_k Rm_k, probes along N only."""
+    """The baseline: D uniform on the disk of radius max_k Rm_k, probes along N only (u[:, :2] unused)."""
     rm = profile.rm_max
     spp = len(u)
     r = rm * np.sqrt(u[:, 2])

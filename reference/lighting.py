@@ -7,10 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from reference.shapes import line_crossings, rectangle_hit
+from reference.shapes import rectangle_hit
 from suites.scene import Scene
-
-SHADOW_EPSILON = 1e-9  # relative to the object's size: crossings nearer than this are x itself
 
 
 def irradiance(scene: Scene, points, normals) -> np.ndarray:
@@ -29,11 +27,14 @@ def irradiance(scene: Scene, points, normals) -> np.ndarray:
 
 
 def _unoccluded(scene: Scene, x, direction) -> np.ndarray:
+    """V(x, w) for points whose normal faces the light.
+
+    Every object is convex, so it never shadows a point of its own that faces the
+    light: only the occluders are tested (a ray test against the object itself
+    would only add rounding-error self-hits, which grow with the coordinates).
+    """
     d = np.broadcast_to(direction, x.shape)
-    eps = SHADOW_EPSILON * scene.object.size
     blocked = np.zeros(len(x), dtype=bool)
     for rect in scene.occluders:
-        blocked |= rectangle_hit(rect, x, d) > eps
-    t, _ = line_crossings(scene.object, x, d)
-    blocked |= np.any(t > eps, axis=1)
+        blocked |= rectangle_hit(rect, x, d) > 0
     return (~blocked).astype(np.float64)

@@ -50,9 +50,8 @@ def _frame(n, basis):
 def _radii_and_cosines(frame, p, hits, normals):
     """r_a(x), the distance from each axis line, and |a . n(x)|: shapes (spp, hits, 3)."""
     offset = hits - p
-    d2 = np.sum(offset**2, axis=-1)
     along = offset @ frame.T
-    r = np.sqrt(np.maximum(d2[..., None] - along**2, 0.0))
+    r = np.linalg.norm(offset[..., None, :] - along[..., None] * frame, axis=-1)
     return r, np.abs(normals @ frame.T)
 
 
@@ -176,7 +175,8 @@ def appleseed(scene, profile, p, n, spp, rng):
     """appleseed SeparableBSSRDF::do_sample + GaussianBSSRDF (separablebssrdf.cpp bac706e).
 
     One Rmax for all lobes; lobe by q_k (appleseed picks channels by reflectance);
-    r from lobe k truncated at Rmax; one hit chosen uniformly among the first 16;
+    r from lobe k truncated at Rmax; one hit chosen uniformly (among the first 16: convex
+    objects give at most 2, so the cap never binds here);
     weight f w_a n / P_a with P_b = pi_b |b.n| sum_k q_k G_k(r_b) / 0.999 and the
     power heuristic w_a = P_a^2 / sum_b P_b^2.
     """
@@ -192,7 +192,6 @@ def appleseed(scene, profile, p, n, spp, rng):
         r[rows] = np.sqrt(-2.0 * lobe_k.v * np.log1p(u[rows, 2] * math.expm1(-rmax**2 / (2.0 * lobe_k.v))))
     r = np.minimum(r, np.nextafter(rmax, 0.0))
     hits, normals, valid = probe_crossings(scene, frame, p, axis, r, 2.0 * np.pi * u[:, 3], np.sqrt(rmax**2 - r**2))
-    valid[:, 16:] = False
     f = lobe_integrand(scene, profile, p, hits, normals, valid).sum(axis=2)
     r_a, cos_a = _radii_and_cosines(frame, p, hits, normals)
     radial = np.stack([lobe_k.R(r_a) for lobe_k in profile.lobes], axis=-1) @ q / PBRT_RMAX_QUANTILE

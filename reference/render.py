@@ -30,7 +30,7 @@ TILE = 16
 def estimate_point(scene: Scene, profile: Profile, strategy: Strategy, point, spp: int, seed: int) -> PointEstimate:
     """Estimate L_c(P) at a point on the object's surface from `spp` samples."""
     start = time.perf_counter()
-    p = np.asarray(point, dtype=np.float64)
+    p = np.asarray(point, dtype=np.float64) + 0.0  # -0.0 and 0.0 are the same point (and the same stream)
     n = surface_normal(scene.object, p)
     rng = rng_for(seed, scene.digest, profile.spec, strategy.name, "point", *p.tolist())
     samples = sample_contributions(scene, profile, strategy, p, n, spp, rng)
@@ -73,7 +73,7 @@ def render(scene: Scene, profile: Profile, strategy: Strategy, spp: int, seed: i
                     continue
                 s = sample_contributions(scene, profile, strategy, points[i, j], normals[i, j], spp, rng)
                 mean[i, j] = s.mean(axis=0)
-                var[i, j] = s.var(axis=0, ddof=1) / spp if spp > 1 else np.inf
+                var[i, j] = s.var(axis=0, ddof=1) / spp
                 bar.update()
     bar.close()
     return RenderResult(mean=mean, var=var, mask=mask, spp=spp, seconds=time.perf_counter() - start,

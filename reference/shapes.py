@@ -1,6 +1,6 @@
 """Float64 ray-shape intersection against the analytic shapes of a scene.
 
-Every object is convex, so a line crosses its surface at most twice:
+Every object is convex, so a line crosses its surface at most twice (a half-space once):
 `line_crossings` returns both crossings (entry, exit) with their outward
 normals, which is exactly what a probe segment needs (SPEC §3 step 4).
 """
@@ -67,7 +67,7 @@ def _box(b: Box, o, d):
     t_lo, t_hi = np.minimum(ta, tb), np.maximum(ta, tb)
     t_near = np.max(t_lo, axis=1)
     t_far = np.min(t_hi, axis=1)
-    ok = np.all(np.isfinite(t_lo) | (t_lo == -np.inf), axis=1) & (t_near <= t_far) & np.isfinite(t_near) & np.isfinite(t_far)
+    ok = (t_near <= t_far) & np.isfinite(t_near) & np.isfinite(t_far)  # NaN (a missed slab) propagates
     rows = np.arange(len(o))
     near_axis, far_axis = np.argmax(t_lo, axis=1), np.argmin(t_hi, axis=1)
     normals = np.zeros((len(o), 2, 3))
@@ -97,7 +97,7 @@ def rectangle_hit(rect: Rectangle, origins, directions):
     denom = d @ n
     with np.errstate(divide="ignore", invalid="ignore"):
         t = ((c[0] - o) @ n) / denom
-    p = o + t[:, None] * d - c[0]
-    u, v = p @ e1 / (e1 @ e1), p @ e2 / (e2 @ e2)
+        p = o + t[:, None] * d - c[0]
+        u, v = p @ e1 / (e1 @ e1), p @ e2 / (e2 @ e2)
     inside = (denom != 0) & (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
     return np.where(inside, t, np.nan)

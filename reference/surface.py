@@ -44,8 +44,7 @@ def surface_normal(obj, point) -> np.ndarray:
             raise InputError("--at", f"{p.tolist()} is not on the box's surface (tolerance {tol:.3g} mm)")
         if axes.size > 1:
             raise InputError("--at", f"{p.tolist()} lies on an edge of the box, where the normal is undefined")
-        faces = [(axes[0], 1.0 if near_max[axes[0]] else -1.0)]
         normal = np.zeros(3)
-        normal[faces[0][0]] = faces[0][1]
+        normal[axes[0]] = 1.0 if near_max[axes[0]] else -1.0
         return normal
     raise TypeError(f"unknown object {obj!r}")

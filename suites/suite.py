@@ -72,7 +72,8 @@ def load_suite(name_or_path: str | Path) -> Suite:
     """Load a built-in suite (``smoke``, ``nightly``, ``stability``, ``perf``) or a suite file."""
     name = str(name_or_path)
     if name in BUILTIN_SUITES:
-        text, source, base = resources.files("suites").joinpath(f"{name}.toml").read_text(), name, None
+        package = resources.files("suites")
+        text, source, base = package.joinpath(f"{name}.toml").read_text(), name, Path(str(package))
     else:
         path = Path(name)
         if not path.is_file():

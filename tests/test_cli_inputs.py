@@ -109,4 +109,5 @@ def test_inconsistent_box_and_missing_scene(tmp_path):
 
 def test_bad_strategy_names():
     assert_refused(bench("estimate", "--scene", "plane", "--at", "0,0,0", "--axis", "diagonal"), "--axis")
-    assert_refused(bench("estimate", "--scene", "plane", "--at", "0,0,0", "--spp", "0"), "--spp")
+    assert_refused(bench("estimate", "--scene", "plane", "--at", "0,0,0", "--spp", "1"), "--spp")
+    assert_refused(bench("estimate", "--scene", "plane", "--at", "0,0,0", "--seed", "-1"), "--seed")

@@ -77,14 +77,13 @@ def test_axis_normal_is_biased_at_a_cube_edge(strategy):
     assert np.all(z < -Z_BOUND)
 
 
-@pytest.mark.parametrize("hits", ["uniform-one", "reservoir-4"])
-def test_hit_subsets_agree_with_all(hits):
-    """uniform-one and reservoir-4 agree with `all` on the thin slab, where probes find two hits
-    (two-sample z-test, 1% false-positive rate per mode; forgetting the n / min(n, k) factor is
-    a ~40% bias here)."""
+def test_uniform_one_agrees_with_all():
+    """uniform-one agrees with `all` on the thin slab, where probes along N find two hits
+    (two-sample z-test, 1% false-positive rate; forgetting the factor n is a ~40% bias here).
+    reservoir-4 keeps every hit of a convex object (at most 2): test_hit_selection covers it."""
     scene, profile = load_scene("slab-thin"), parse_profile("gaussian:v=0.01")
     point = (0.02, 0.0, 0.0)
-    subset = estimate_point(scene, profile, Strategy("mis-pbrt", "mis", hits), point, SAMPLES, 3)
+    subset = estimate_point(scene, profile, Strategy("mis-pbrt", "mis", "uniform-one"), point, SAMPLES, 3)
     every = estimate_point(scene, profile, Strategy("mis-pbrt", "mis", "all"), point, SAMPLES, 4)
     z = (subset.value - every.value) / np.hypot(subset.stderr, every.stderr)
     assert np.all(np.abs(z) < stats.norm.isf(0.005 / 3))

@@ -23,7 +23,7 @@ from tests.chi2 import sidak
 
 SAMPLES = 20_000
 MIS = Strategy("mis-uniform", "mis", "all")
-CASES = 32
+CASES = 6 + 4 + 3 + 5 + 6 + 2  # the assert_agrees calls of this module's parametrisations
 Z_BOUND = stats.norm.isf(sidak(0.01, 3 * CASES) / 2)
 
 
@@ -70,9 +70,11 @@ def test_thin_slabs_from_a_millionth_of_rm(ratio):
 
 
 @pytest.mark.parametrize("offset", [1e4, 1e6])
-@pytest.mark.parametrize("scene_name, point", [("corner", (0.5, 0.1, 0.2)), ("plane", (0.05, 0.0, 0.0))])
+@pytest.mark.parametrize("scene_name, point", [("corner", (0.5, 0.1, 0.2)), ("plane", (0.05, 0.0, 0.0)),
+                                               ("sphere", (-0.8, 0.0, 0.6))])
 def test_large_coordinates(scene_name, point, offset):
-    """The scene translated by 1e4 and 1e6 mm: float64 keeps ~1e-10 mm, far below Rm."""
+    """The scene translated by 1e4 and 1e6 mm: float64 keeps ~1e-10 mm, far below Rm; at the
+    sphere's terminator a self-shadow test would darken points with rounding-error hits."""
     shift = np.array([offset, -offset, offset])
     scene = load_scene(scene_name).translated(shift)
     assert_agrees(scene, parse_profile("gaussian:v=0.01"), np.array(point) + shift)
@@ -87,11 +89,26 @@ def test_weights_1e8_apart_and_empty_channels(lobe_mode):
     assert_agrees(load_scene("corner"), profile, (0.5, 0.4, 0.1), Strategy("mis-uniform", lobe_mode, "all"))
 
 
-def test_probe_segment_of_length_zero_is_finite():
-    """A radius at 1 - ulp of Rm leaves a chord of ~1e-8 Rm; the sample must stay finite."""
-    lobe = GaussianLobe(0.01)
-    r = lobe.warp(np.array([1.0 - 2.0**-53]))
-    assert r[0] < lobe.rm and np.isfinite(np.sqrt(lobe.rm**2 - r[0] ** 2))
+class _FixedUniforms:
+    """Every uniform is `u`: the disk radius lands at 1 - ulp of Rm, where the chord is ~1e-8 Rm."""
+
+    def __init__(self, u):
+        self.u = u
+
+    def random(self, shape):
+        return np.full(shape, self.u)
+
+
+@pytest.mark.parametrize("scene_name, point", [("plane", (0.0, 0.3, 0.0)), ("sphere", (0.6, 0.0, 0.8))])
+def test_probe_segment_of_length_zero_is_finite(scene_name, point):
+    """A sample whose disk radius is 1 - 2^-53 of the way to Rm gives a finite contribution."""
+    from reference.estimator import sample_contributions
+    from reference.surface import surface_normal
+    scene, profile = load_scene(scene_name), parse_profile("gaussian:v=0.01")
+    for strategy in (MIS, Strategy("normal", "single", "uniform-one"), Strategy.uniform_disk()):
+        values = sample_contributions(scene, profile, strategy, np.array(point), surface_normal(scene.object, point),
+                                      4, _FixedUniforms(1.0 - 2.0**-53))
+        assert np.all(np.isfinite(values)), strategy.name
 
 
 def test_float32_warps_against_float64():

@@ -17,6 +17,7 @@ from scipy import integrate
 from reference.estimator import disk_offsets
 from reference.lobes import BurleyLobe, CubicLobe, GaussianLobe
 from reference.profile import SKIN_VARIANCES
+from reference.rng import rng_for
 from tests.chi2 import binned_probabilities, chi2_pvalue, sidak
 
 LOBES = [GaussianLobe(v) for v in (1e-4, SKIN_VARIANCES[0], 1.0, 1e4)] + [CubicLobe(0.3), CubicLobe(5.0),
@@ -26,6 +27,12 @@ ALPHA = sidak(0.01, CHI2_TESTS)
 SAMPLES = 400_000
 RADIAL_BINS = 60
 ANGULAR_BINS = 12
+
+
+def rng_for_lobe(lobe, test: str) -> np.random.Generator:
+    """Independent samples per lobe and test: the warps are scale-invariant, so shared seeds would
+    give identical histograms for every size of a lobe type and fewer independent tests."""
+    return rng_for(0, lobe.spec, test)
 
 
 def radial_density(lobe):
@@ -40,7 +47,7 @@ def radial_edges(lobe):
 @pytest.mark.parametrize("lobe", LOBES, ids=lambda lobe: lobe.spec)
 def test_radial_warp_follows_pdf(lobe):
     """The radii of `warp(xi)` are distributed as 2 pi r pdf_disk(r) (level: Šidák share of 1%)."""
-    r = lobe.warp(np.random.default_rng(1).random(SAMPLES))
+    r = lobe.warp(rng_for_lobe(lobe, "radial").random(SAMPLES))
     edges = radial_edges(lobe)
     observed, _ = np.histogram(r, bins=edges)
     assert chi2_pvalue(observed, SAMPLES * binned_probabilities(radial_density(lobe), edges)) > ALPHA
@@ -49,7 +56,7 @@ def test_radial_warp_follows_pdf(lobe):
 @pytest.mark.parametrize("lobe", LOBES, ids=lambda lobe: lobe.spec)
 def test_disk_points_follow_pdf(lobe):
     """Disk points on an (r, phi) grid follow pdf_disk(r) r dr dphi (level: Šidák share of 1%)."""
-    u = np.random.default_rng(2).random((SAMPLES, 2))
+    u = rng_for_lobe(lobe, "disk").random((SAMPLES, 2))
     xy = disk_offsets(lobe.warp(u[:, 0]), 2.0 * np.pi * u[:, 1])
     r, phi = np.hypot(xy[:, 0], xy[:, 1]), np.mod(np.arctan2(xy[:, 1], xy[:, 0]), 2.0 * np.pi)
     r_edges = np.linspace(0.0, lobe.rm, 21)
