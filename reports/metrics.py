@@ -21,8 +21,8 @@ CI_LEVEL = 0.95         # two-sided confidence level of the bias interval
 SSIM_SIGMA = 1.5        # SPEC §6, skimage Gaussian window
 SSIM_MIN_SIZE = 11      # skimage's window for sigma 1.5: 2 * int(3.5 * 1.5 + 0.5) + 1
 TONEMAP_PERCENTILE = 99.0
-MIN_PIXEL_TEST_SPP = 256  # below, only the per-channel image tests (bias_test)
-MIN_EFFECTIVE_SAMPLES = 50  # pixel-channels with fewer (mean^2 / var) are not t-tested
+MIN_PIXEL_TEST_SPP = 1024  # below, only the per-channel image tests (bias_test)
+MIN_EFFECTIVE_SAMPLES = 100  # pixel-channels with fewer (mean^2 / var) are not t-tested
 CONSTANT_SAMPLES = 1e-12  # a variance below (1e-12 mean)^2 is rounding: the samples were all equal
 REF_PRECISION = 2.0**-24  # relative rounding of a float32 reference (EXR cache)
 
@@ -91,8 +91,8 @@ def bias(mean: np.ndarray, var: np.ndarray, ref: np.ndarray, mask: np.ndarray,
 
 
 def t_testable(mean: np.ndarray, var: np.ndarray, spp: int) -> np.ndarray:
-    """Where a per-pixel t test of the mean is trustworthy (see `bias_test`): spp >= 256,
-    non-constant samples, and at least 50 effective samples ``mean^2 / var``."""
+    """Where a per-pixel t test of the mean is trustworthy (see `bias_test`): spp >= 1024,
+    non-constant samples, and at least 100 effective samples ``mean^2 / var``."""
     mean, var = np.asarray(mean, dtype=np.float64), np.asarray(var, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         return ((spp >= MIN_PIXEL_TEST_SPP) & (var > (CONSTANT_SAMPLES * mean) ** 2)
@@ -122,14 +122,16 @@ def bias_test(mean: np.ndarray, var: np.ndarray, ref: np.ndarray, mask: np.ndarr
     mostly zero with a few large ones (a shadowed pixel that rarely probes the
     light), the sample variance underestimates the spread and the test would
     flag an unbiased estimator. So a pixel-channel is t-tested only with at
-    least ``MIN_EFFECTIVE_SAMPLES`` (50) effective samples ``mean^2 / var``
+    least ``MIN_EFFECTIVE_SAMPLES`` (100) effective samples ``mean^2 / var``
     (for non-negative samples with k non-zero values of similar size this is
     about k), and not when its samples are all equal (variance at rounding
     level: at low spp a pixel that finds the light with probability 0.99 often
-    sees only equal samples). Below ``MIN_PIXEL_TEST_SPP`` (256) no pixel is
+    sees only equal samples). Below ``MIN_PIXEL_TEST_SPP`` (1024) no pixel is
     t-tested: with 31 of 32 samples lit, the one unlit sample makes the t
-    statistic far more extreme than the binomial truth. Untested pixels still
-    enter the per-channel tests (which need 50 effective samples over the image).
+    statistic far more extreme than the binomial truth, and at 256 spp the
+    skewed samples of lobe mode `single` with skin still gave a false positive
+    (stability suite, reference, corner). Untested pixels still
+    enter the per-channel tests (which need 100 effective samples over the image).
     Measured (tests/test_metrics.py): the family-wise rate stays near 1% for
     per-sample coefficients of variation up to about 7; heavier tails (a few
     hits per thousand samples) can still be flagged.

@@ -99,10 +99,10 @@ def test_sidak_bias_test_false_positive_rate():
     rng = np.random.default_rng(4)
     ref = _image(0.5)
     mask = np.ones((16, 16), bool)
-    flagged = sum(metrics.bias_test(*_noisy_render(rng, ref, spp=256), ref, mask, spp=256)[1] for _ in range(200))
+    flagged = sum(metrics.bias_test(*_noisy_render(rng, ref, spp=1024), ref, mask, spp=1024)[1] for _ in range(200))
     assert flagged <= 7
     p_hit = np.broadcast_to(np.geomspace(0.02, 0.999, 16)[None, :, None], (16, 16, 3))
-    flagged = sum(metrics.bias_test(*_skewed_render(rng, p_hit, spp=256), _image(1.0), mask, spp=256)[1]
+    flagged = sum(metrics.bias_test(*_skewed_render(rng, p_hit, spp=1024), _image(1.0), mask, spp=1024)[1]
                   for _ in range(200))
     assert flagged <= 7
     flagged = sum(metrics.bias_test(*_skewed_render(rng, p_hit, spp=32), _image(1.0), mask, spp=32)[1]
@@ -114,9 +114,9 @@ def test_sidak_bias_test_detects_one_biased_pixel():
     """A single pixel off by 10 standard errors among 768 pixel-channels is detected."""
     rng = np.random.default_rng(5)
     ref = _image(0.5)
-    mean, var = _noisy_render(rng, ref, spp=256)
+    mean, var = _noisy_render(rng, ref, spp=1024)
     mean[3, 4, 1] += 10 * math.sqrt(var[3, 4, 1])
-    p, detected = metrics.bias_test(mean, var, ref, np.ones((16, 16), bool), spp=256)
+    p, detected = metrics.bias_test(mean, var, ref, np.ones((16, 16), bool), spp=1024)
     assert detected and p < 1e-6
 
 

@@ -77,16 +77,16 @@ def test_bad_input_exits_2_and_keeps_the_old_report(site):
 
 
 def test_bias_map_finds_the_darkened_quarter_and_nothing_else():
-    """On an unbiased 256-spp render no pixel is significant (family-wise rate 1%, fixed seed); with the right
+    """On an unbiased 1024-spp render no pixel is significant (family-wise rate 1%, fixed seed); with the right
     quarter darkened by 30% most of that quarter is flagged too dark and nothing outside it.
     Catches: a map without the Šidák correction (about 1% of 1,000+ pixel-channels flagged at random)
     or one that ignores the sign."""
     exact, mask = exact_image()
     rng = np.random.default_rng(5)
-    fair = render(exact, mask, 256, rng)
-    assert not bias_map(fair.mean, fair.var, exact, mask, spp=256).sign.any()
-    dark = render(exact, mask, 256, rng, darken=True)
-    sign = bias_map(dark.mean, dark.var, exact, mask, spp=256).sign
+    fair = render(exact, mask, 1024, rng)
+    assert not bias_map(fair.mean, fair.var, exact, mask, spp=1024).sign.any()
+    dark = render(exact, mask, 1024, rng, darken=True)
+    sign = bias_map(dark.mean, dark.var, exact, mask, spp=1024).sign
     quarter = np.zeros_like(mask)
     quarter[:, 3 * mask.shape[1] // 4:] = True
     lit = quarter & mask & (exact[..., 0] > 0.05)

@@ -81,6 +81,16 @@ def metrics_table(rows: list) -> str:
     return table(headers, body, "metrics")
 
 
+def stability_status(r, nan: float, inf: float) -> str:
+    """pass: finite and no detected bias; refused: the implementation declined with a message naming
+    the limit (an InputError); FAIL: it returned NaN/Inf or a detected bias; error: it crashed."""
+    if r["status"] != "ok":
+        return "refused" if str(r.get("error") or "").startswith("InputError") else "error"
+    if nan > 0 or inf > 0 or bool(r.get("bias_detected") == 1):
+        return "FAIL"
+    return "pass (warning)" if r.get("warnings") else "pass"
+
+
 def stability_table(jobs) -> str:
     """The hard cases: case, implementation, error against exact, NaN count, status (issue 7)."""
     headers = ["case", "impl", "strategy", "rmse", "relMSE", "bias", "bias CI", "p (Šidák)", "bias?", "NaN", "Inf",
@@ -88,15 +98,17 @@ def stability_table(jobs) -> str:
     body = []
     for _, r in jobs.iterrows():
         params = r.get("params") if isinstance(r.get("params"), dict) else {}
-        case = params.get("case") or f"{r['scene']} · {r['profile']}"
+        source = r["profile"] if isinstance(r.get("profile"), str) else r.get("medium")
+        case = params.get("case") or f"{r['scene']} · {source}"
         nan, inf = value(r, "nan_count"), value(r, "inf_count")
-        status = "ok" if r["status"] == "ok" else "refused" if r.get("error") else r["status"]
+        status = stability_status(r, nan, inf)
         note = r.get("error") or "; ".join(r.get("warnings") or [])
         body.append([esc(case), esc(r["impl"]), f'<td class="mono">{esc(r["strategy"])}</td>', num(value(r, "rmse")),
                      num(value(r, "relmse")), num(value(r, "bias"))] + bias_cells(r) +
                     [f'<td class="num{" bad" if nan > 0 else ""}">{fmt(nan)}</td>',
                      f'<td class="num{" bad" if inf > 0 else ""}">{fmt(inf)}</td>',
-                     f'<td class="{"good" if status == "ok" else "bad"}">{esc(status)}</td>', esc(note)])
+                     f'<td class="{"good" if status in ("pass", "refused") else "bad"}">{esc(status)}</td>',
+                     esc(note)])
     return table(headers, body, "stability")
 
 
