@@ -1,0 +1,62 @@
+"""`bssrdf-bench bench`: speed of the fast path on one scene (issue 3, item 5).
+
+Prints probe-ray throughput (embreex and Mitsuba LLVM on the same mesh and
+rays), samples per second per strategy, the ray-casting share of the time,
+weight MIS / single lobe on skin, and the speedup over the reference.
+"""
+
+from __future__ import annotations
+
+import json
+
+from reference.profile import parse_profile
+from suites.errors import InputError
+from suites.scene import load_scene
+
+HELP = "measure probe-ray throughput, samples/s per strategy and the fast path's speedups"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--scene", required=True, help="built-in scene name or TOML scene file")
+    parser.add_argument("--profile", default="gaussian:v=0.01", help="profile spec or TOML (default: %(default)s)")
+    parser.add_argument("--spp", type=int, default=16,
+                        help="samples per pixel of the timed renders (default: %(default)s)")
+    parser.add_argument("--probe-spp", type=int, default=64,
+                        help="probe segments per pixel for the ray-throughput figures (default: %(default)s)")
+    parser.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
+    parser.add_argument("--no-mitsuba", action="store_true", help="skip the Mitsuba comparison")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _print(out: dict) -> None:
+    mitsuba = out["mitsuba_mrays_per_s"]
+    print(f"probe rays, embreex multi-hit: {out['probe_mrays_per_s']:.2f} Mrays/s")
+    if mitsuba is None:
+        print(f"probe rays, Mitsuba LLVM:      unavailable ({out['mitsuba_unavailable']})")
+    else:
+        print(f"probe rays, Mitsuba LLVM:      {mitsuba:.2f} Mrays/s "
+              f"(embreex / Mitsuba, interleaved runs: {out['probe_speedup_vs_mitsuba']:.2f})")
+    print(f"ray casting share of the time: {out['ray_time_share']:.1%}")
+    print(f"weight MIS / single (skin):    {out['weight_mis_time_ratio']:.3f}")
+    print(f"speedup over the reference:    {out['speedup_vs_reference']:.1f}x")
+    print("samples per second:")
+    for name, rate in out["samples_per_s"].items():
+        print(f"  {name:32s} {rate / 1e6:8.3f} M/s")
+
+
+def run(args) -> int:
+    for name in ("spp", "probe_spp"):
+        if getattr(args, name) < 1:
+            raise InputError(f"--{name.replace('_', '-')}", f"must be >= 1, got {getattr(args, name)}")
+    if args.threads is not None and args.threads < 1:
+        raise InputError("--threads", f"must be >= 1, got {args.threads}")
+    from impl_numpy.bench import run_bench  # numpy/Embree/scipy only when the command runs
+
+    scene, profile = load_scene(args.scene), parse_profile(args.profile)
+    out = run_bench(scene, profile, spp=args.spp, probe_spp=args.probe_spp, threads=args.threads,
+                    mitsuba=not args.no_mitsuba)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        _print(out)
+    return 0

@@ -1,0 +1,59 @@
+"""`bssrdf-bench render`: an image of the scene's camera view, written as OpenEXR.
+
+Channels R, G, B (per-pixel mean), var.R, var.G, var.B (variance of the mean)
+and mask (1 where the camera sees the object); the header holds scene,
+profile, strategy, spp, seed, implementation and version.
+"""
+
+from __future__ import annotations
+
+import sys
+from importlib.metadata import version
+from pathlib import Path
+
+from bssrdf_bench.implementations import implementation
+from bssrdf_bench.options import add_sampling, add_scene_profile, add_strategy, spp_from, strategy_from
+from reference.exr import write_exr
+from reference.profile import parse_profile
+from suites.errors import InputError
+from suites.scene import load_scene
+
+HELP = "render the scene's camera view with one implementation and strategy into an OpenEXR file"
+
+
+def add_arguments(parser) -> None:
+    add_scene_profile(parser)
+    parser.add_argument("--impl", default="embree", help="embree | reference (default: %(default)s)")
+    add_strategy(parser)
+    add_sampling(parser)
+    parser.add_argument("--out", required=True, help="output .exr file (written atomically)")
+    parser.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
+
+
+def metadata(scene, profile, strategy, spp, seed, impl) -> dict:
+    """The header every rendered EXR carries."""
+    return {"scene": scene.name, "scene_digest": scene.digest, "profile": profile.spec, "strategy": strategy.name,
+            "spp": spp, "seed": seed, "impl": impl, "version": version("bssrdf-bench")}
+
+
+def run(args) -> int:
+    out = Path(args.out)
+    if out.suffix.lower() != ".exr":
+        raise InputError("--out", f"must name an .exr file, got {args.out!r}")
+    if out.is_dir():
+        raise InputError("--out", f"{args.out!r} is a directory")
+    if args.threads is not None and args.threads < 1:
+        raise InputError("--threads", f"must be >= 1, got {args.threads}")
+    if args.seed < 0:
+        raise InputError("--seed", f"must be >= 0, got {args.seed}")
+    scene, profile = load_scene(args.scene), parse_profile(args.profile)
+    strategy, spp = strategy_from(args), spp_from(args)
+    result = implementation(args.impl).render(scene, profile, strategy, spp, args.seed, progress=True,
+                                              threads=args.threads)
+    write_exr(out, result.channels(), metadata(scene, profile, strategy, spp, args.seed, args.impl))
+    seen = int(result.mask.sum())
+    print(f"{out}: {scene.name} {profile.name} {strategy.name} ({args.impl}, {spp} spp), "
+          f"{seen} pixels seen, {result.seconds:.2f} s, {result.probe_rays} probe rays")
+    for w in result.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    return 0

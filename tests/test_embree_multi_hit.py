@@ -1,0 +1,116 @@
+"""Multi-hit probe segments through real Embree scenes: exact crossing counts (impl_numpy/multi_hit.py).
+
+Every test here is deterministic: a convex closed mesh is crossed exactly
+twice by any line through its interior, so each segment's count of
+crossings is known without tolerance. The tests aim rays where re-casting
+goes wrong: exactly through shared edges and vertices (missed or duplicated
+hits), at grazing angles (self-hits of the triangle just left), and over
+many random lines (missed hits anywhere).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from impl_numpy.embree_scene import build_ray_scene
+from impl_numpy.multi_hit import probe_hits
+from impl_numpy.tessellation import box_mesh, geodesic_sphere_mesh, sphere_mesh
+from suites.scene import Sphere
+
+CENTRE = np.array([0.3, -0.2, 0.1])
+
+
+def _box():
+    return box_mesh(CENTRE - 0.5, CENTRE + np.array([0.5, 0.5, 0.25]))
+
+
+def _sphere():
+    return geodesic_sphere_mesh(Sphere(CENTRE, 1.0), 6)
+
+
+def _crossings(mesh, through, direction, reach=4.0):
+    """Crossing counts of segments through the points `through` along `direction` (both ways, length 2 reach)."""
+    scene = build_ray_scene([mesh], CENTRE)
+    direction = direction / np.linalg.norm(direction, axis=-1, keepdims=True)
+    ray, points, prim, _ = probe_hits(scene, through - reach * direction, direction, np.full(len(through), 2 * reach))
+    return np.bincount(ray, minlength=len(through)), ray, points
+
+
+def _interior_edges_and_vertices(mesh):
+    e = np.sort(np.concatenate([mesh.faces[:, [0, 1]], mesh.faces[:, [1, 2]], mesh.faces[:, [2, 0]]]), axis=1)
+    edges = np.unique(e, axis=0)
+    v = mesh.vertices
+    return np.concatenate([0.5 * (v[edges[:, 0]] + v[edges[:, 1]]), 0.3 * v[edges[:, 0]] + 0.7 * v[edges[:, 1]], v])
+
+
+@pytest.mark.parametrize("make", [_box, _sphere], ids=["box", "sphere"])
+def test_lines_through_shared_edges_and_vertices_cross_exactly_twice(make):
+    """Lines through every edge point and vertex towards the centre: 2 crossings each, none missed or doubled."""
+    mesh = make()
+    points = _interior_edges_and_vertices(mesh)
+    centre = mesh.vertices.mean(axis=0)
+    counts, _, _ = _crossings(mesh, points, centre - points)
+    assert np.all(counts == 2), f"counts {np.bincount(counts)} (index = crossings per line)"
+
+
+@pytest.mark.parametrize("make", [_box, _sphere], ids=["box", "sphere"])
+def test_axis_aligned_lines_through_edges_cross_exactly_twice(make):
+    """Probe axes are often parallel to a box's faces and edges: lines along x, y, z through edge points."""
+    mesh = make()
+    points = _interior_edges_and_vertices(mesh)
+    lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+    for axis in range(3):
+        others = [a for a in range(3) if a != axis]
+        inside = np.all((points[:, others] > lo[others] + 1e-3) & (points[:, others] < hi[others] - 1e-3), axis=1)
+        if make is _sphere:
+            inside &= np.linalg.norm((points - CENTRE)[:, others], axis=1) < 0.95
+        direction = np.zeros((inside.sum(), 3))
+        direction[:, axis] = 1.0
+        counts, _, _ = _crossings(mesh, points[inside], direction)
+        assert np.all(counts == 2), f"axis {axis}: counts {np.bincount(counts)}"
+
+
+@pytest.mark.parametrize("make", [_box, _sphere], ids=["box", "sphere"])
+def test_grazing_lines_have_no_self_hits(make):
+    """Lines at 1e-1 ... 1e-5 rad to the surface: exactly 2 distinct crossings (a self-hit would add more)."""
+    mesh = make()
+    rng = np.random.default_rng(7)
+    face = rng.integers(len(mesh.faces), size=4000)
+    bary = rng.dirichlet(np.ones(3), size=face.size)
+    points = np.einsum("ik,ikd->id", bary, mesh.vertices[mesh.faces[face]])
+    n = mesh.normals[face]
+    tangent = np.cross(n, rng.normal(size=(face.size, 3)))
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    angle = 10.0 ** rng.uniform(-5, -1, size=face.size)
+    direction = np.cos(angle)[:, None] * tangent - np.sin(angle)[:, None] * n  # entering the solid
+    counts, ray, hits = _crossings(mesh, points, direction)
+    inside = counts > 0  # a grazing line may leave through a neighbour of a convex edge first: 0 or 2
+    assert np.all(counts[inside] == 2), f"counts {np.bincount(counts)}"
+    first = np.searchsorted(ray, np.nonzero(counts == 2)[0])  # hits are ordered by segment
+    assert np.all(np.linalg.norm(hits[first + 1] - hits[first], axis=1) > 0)
+    assert inside.mean() > 0.9
+
+
+def test_random_lines_match_the_analytic_crossing_count():
+    """200 000 random lines through a fine sphere mesh: 2 crossings inside the inradius, 0 outside the sphere."""
+    mesh = sphere_mesh(Sphere(CENTRE, 1.0), 1e-4)
+    rng = np.random.default_rng(3)
+    direction = rng.normal(size=(200_000, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    offset = rng.uniform(-1.2, 1.2, size=(200_000, 3))
+    offset -= np.einsum("ij,ij->i", offset, direction)[:, None] * direction  # closest point of the line
+    distance = np.linalg.norm(offset, axis=1)
+    counts, _, _ = _crossings(mesh, CENTRE + offset, direction)
+    assert np.all(counts[distance < 1.0 - 2 * mesh.chord_error] == 2)
+    assert np.all(counts[distance > 1.0] == 0)
+
+
+def test_segment_ends_are_respected():
+    """Segments that stop short of a face do not see it; segments are [0, length]."""
+    mesh = _box()  # z faces at CENTRE.z - 0.5 and CENTRE.z + 0.25
+    scene = build_ray_scene([mesh], CENTRE)
+    start = np.tile(CENTRE + [0.01, 0.02, -1.0], (3, 1))
+    up = np.tile([0.0, 0.0, 1.0], (3, 1))
+    ray, _, _, _ = probe_hits(scene, start, up, np.array([0.45, 0.55, 1.3]))
+    assert np.bincount(ray, minlength=3).tolist() == [0, 1, 2]
