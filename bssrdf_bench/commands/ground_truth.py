@@ -1,0 +1,60 @@
+"""`bssrdf-bench ground-truth`: the Mitsuba volpath ground truth of a scene filled with a medium."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from impl_mitsuba.cache import default_cache_dir
+from impl_mitsuba.ground_truth import render_ground_truth
+from impl_mitsuba.medium import parse_medium
+from impl_mitsuba.scene_dict import ROULETTE_MODES
+from reference.exr import write_exr
+from suites.scene import load_scene
+
+HELP = "render the Mitsuba 3 volpath ground truth of a scene filled with a medium (EXR)"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--scene", required=True, help="built-in scene name or TOML scene file")
+    parser.add_argument("--medium", required=True,
+                        help="sigma_t=S[:S:S],albedo=A[:A:A][,g=G][,boundary=null] (1/mm), or a medium TOML file")
+    parser.add_argument("--spp", type=int, required=True, help="samples per pixel (>= 2)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
+    parser.add_argument("--out", required=True, help="output EXR (R, G, B, var.R, var.G, var.B, mask)")
+    parser.add_argument("--cache-dir", default=None,
+                        help=f"ground-truth cache (default: $BSSRDF_BENCH_CACHE_DIR or {default_cache_dir()})")
+    parser.add_argument("--no-cache", action="store_true", help="render even if cached, and do not cache")
+    parser.add_argument("--max-depth", type=int, default=-1,
+                        help="volpath max_depth: -1 unbounded (default), 2 single scattering")
+    parser.add_argument("--roulette", default="auto", choices=ROULETTE_MODES,
+                        help="Russian roulette: auto (off above albedo 0.975, where Mitsuba's has infinite "
+                             "variance), mitsuba (always, fast, fireflies), off (default: %(default)s)")
+
+
+def cache_dir_from(args):
+    if args.no_cache:
+        return None
+    return args.cache_dir or "default"
+
+
+def run(args) -> int:
+    logging.basicConfig(level=logging.WARNING)
+    scene, medium = load_scene(args.scene), parse_medium(args.medium)
+    result = render_ground_truth(scene, medium, args.spp, args.seed, progress=True,
+                                 cache_dir=cache_dir_from(args), max_depth=args.max_depth, roulette=args.roulette)
+    meta = {k: v for k, v in result.extra.items() if k != "cache"}
+    write_exr(args.out, result.channels(), meta)
+    w, h = scene.camera.resolution
+    seen = result.mask
+    rel = np.sqrt(result.var[seen]) / np.maximum(np.abs(result.mean[seen]), 1e-12)
+    print(f"wrote {args.out}: {scene.name}, {medium.spec}, {w}x{h} at {args.spp} spp, "
+          f"variant {meta['variant']}, rr_depth {meta['rr_depth']}, {meta['seconds']:.1f} s render "
+          f"(cache {result.extra['cache']})")
+    print(f"  variant: {meta['variant_reason']}")
+    if seen.any():
+        print(f"  mean radiance {result.mean[seen].mean():.6g}, median relative stderr {np.median(rel):.3g}")
+    for warning in result.warnings:
+        print(f"  warning: {warning}")
+    return 0

@@ -1,0 +1,147 @@
+"""A SPEC §5 scene, filled with a medium, as a Mitsuba 3 scene dictionary.
+
+- the object (sphere; box as a ``cube``; half-space as a box, see
+  `impl_mitsuba.halfspace`) holds a ``homogeneous`` medium behind a ``null``
+  (index-matched) or ``dielectric`` boundary;
+- each directional light is a ``directional`` emitter (Mitsuba's ``direction``
+  is the direction light travels: minus ours, which points towards the light);
+- each occluder is a black ``diffuse`` ``rectangle``;
+- the ``orthographic`` sensor covers the camera's view: Mitsuba's ``look_at``
+  puts camera +x on the left and the film's column 0 there, so columns grow
+  along ``view x up`` and row 0 is at the top, as in `reference.camera`
+  (tests/test_mitsuba_scene.py renders a marker to check it);
+- ``volpath`` with ``max_depth`` -1 (unbounded; 2 is single scattering) and
+  Russian roulette only where it keeps the variance finite (`rr_depth`).
+
+Needs a Mitsuba variant to be set (`impl_mitsuba.variant.choose_variant`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from impl_mitsuba.halfspace import halfspace_box
+from suites.errors import InputError
+from suites.scene import Box, Sphere
+
+
+def _transform(matrix: np.ndarray):
+    import mitsuba as mi
+    return mi.ScalarTransform4f(matrix.tolist())
+
+
+def _affine(columns: list[np.ndarray], origin: np.ndarray) -> np.ndarray:
+    m = np.eye(4)
+    for i, c in enumerate(columns):
+        m[:3, i] = c
+    m[:3, 3] = origin
+    return m
+
+
+# Mitsuba's volpath plays Russian roulette with survival q = min(max throughput, 0.95)
+# and divides survivors by q: once the throughput is above 0.95, each vertex
+# multiplies the weight by albedo / 0.95 and its second moment by albedo^2 / 0.95,
+# so for albedo > sqrt(0.95) the estimator has infinite variance (fireflies of
+# 10^3 times the mean at albedo 0.99). There paths run until they leave the
+# object instead; their weight albedo^n then bounds every sample.
+RR_ALBEDO_LIMIT = 0.95**0.5
+NO_ROULETTE = 1 << 30
+MITSUBA_RR_DEPTH = 5
+
+
+ROULETTE_MODES = ("auto", "mitsuba", "off")
+
+
+def rr_depth(medium, roulette: str = "auto") -> int:
+    """``volpath``'s ``rr_depth`` for a roulette mode.
+
+    ``auto``: Mitsuba's default (5) unless the albedo exceeds `RR_ALBEDO_LIMIT`,
+    then none; ``mitsuba``: always 5 (fast, fireflies at high albedo); ``off``: none.
+    """
+    if roulette not in ROULETTE_MODES:
+        raise InputError("--roulette", f"must be one of {', '.join(ROULETTE_MODES)}, got {roulette!r}")
+    if roulette == "auto":
+        roulette = "off" if float(max(medium.albedo)) > RR_ALBEDO_LIMIT else "mitsuba"
+    return NO_ROULETTE if roulette == "off" else MITSUBA_RR_DEPTH
+
+
+def medium_dict(medium) -> dict:
+    """The ``homogeneous`` medium: sigma_t as an RGB in [0, 1] times ``scale`` (1/mm)."""
+    scale = float(np.max(medium.sigma_t))
+    phase = {"type": "isotropic"} if medium.g == 0.0 else {"type": "hg", "g": float(medium.g)}
+    return {"type": "homogeneous",
+            "sigma_t": {"type": "rgb", "value": (medium.sigma_t / scale).tolist()},
+            "scale": scale,
+            "albedo": {"type": "rgb", "value": medium.albedo.tolist()},
+            "phase": phase}
+
+
+def boundary_dict(medium) -> dict:
+    if medium.boundary == "null":
+        return {"type": "null"}
+    return {"type": "dielectric", "int_ior": float(medium.ior), "ext_ior": 1.0}
+
+
+def object_dict(scene, medium, margin_scale: float = 1.0) -> dict:
+    """The translucent object: its shape, boundary BSDF and interior medium."""
+    obj = scene.object
+    if isinstance(obj, Sphere):
+        shape = {"type": "sphere", "center": obj.center.tolist(), "radius": float(obj.radius)}
+    else:
+        # a Box, or the HalfSpace's stand-in box
+        lo, hi = (obj.min, obj.max) if isinstance(obj, Box) else halfspace_box(scene, medium, margin_scale)[:2]
+        half = 0.5 * (hi - lo)
+        shape = {"type": "cube",
+                 "to_world": _transform(_affine([np.array([half[0], 0, 0]), np.array([0, half[1], 0]),
+                                                 np.array([0, 0, half[2]])], 0.5 * (lo + hi)))}
+    return {**shape, "bsdf": boundary_dict(medium), "interior": medium_dict(medium)}
+
+
+def occluder_dict(rect) -> dict:
+    """A black diffuse rectangle through the four corners (Mitsuba's is [-1, 1]^2 at z = 0)."""
+    c = rect.corners
+    e1, e2 = 0.5 * (c[1] - c[0]), 0.5 * (c[3] - c[0])
+    n = np.cross(e1, e2)
+    return {"type": "rectangle", "to_world": _transform(_affine([e1, e2, n / np.linalg.norm(n)], c.mean(axis=0))),
+            "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}}}
+
+
+def light_dict(light) -> dict:
+    return {"type": "directional", "direction": (-light.direction).tolist(),
+            "irradiance": {"type": "rgb", "value": light.irradiance.tolist()}}
+
+
+def sensor_dict(camera, spp: int = 1) -> dict:
+    """Orthographic sensor: camera space [-1, 1] x [-1/aspect, 1/aspect] scaled to the view width."""
+    import mitsuba as mi
+    w, h = camera.resolution
+    to_world = (mi.ScalarTransform4f().look_at(origin=camera.origin.tolist(), target=camera.target.tolist(),
+                                               up=camera.up.tolist())
+                @ mi.ScalarTransform4f().scale([0.5 * camera.width, 0.5 * camera.width, 1.0]))
+    return {"type": "orthographic", "to_world": to_world,
+            "film": {"type": "hdrfilm", "width": w, "height": h, "rfilter": {"type": "box"}, "pixel_format": "rgb"},
+            "sampler": {"type": "independent", "sample_count": spp}}
+
+
+def build_scene_dict(scene, medium, max_depth: int = -1, margin_scale: float = 1.0, roulette: str = "auto") -> dict:
+    """The whole Mitsuba scene dictionary for `scene` with `medium` in its object.
+
+    Parameters
+    ----------
+    scene : suites.scene.Scene
+    medium : impl_mitsuba.medium.Medium
+    max_depth : int
+        ``volpath`` path depth; -1 unbounded, 2 single scattering.
+    margin_scale : float
+        Scales the half-space box's margin and depth (`impl_mitsuba.halfspace`).
+    roulette : str
+        Russian roulette mode, see `rr_depth`.
+    """
+    out = {"type": "scene",
+           "integrator": {"type": "volpath", "max_depth": int(max_depth), "rr_depth": rr_depth(medium, roulette)},
+           "sensor": sensor_dict(scene.camera), "object": object_dict(scene, medium, margin_scale)}
+    for i, rect in enumerate(scene.occluders):
+        out[f"occluder_{i}"] = occluder_dict(rect)
+    for i, light in enumerate(scene.lights):
+        out[f"light_{i}"] = light_dict(light)
+    return out
