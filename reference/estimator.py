@@ -43,10 +43,7 @@ def sample_contributions(scene: Scene, profile: Profile, strategy: Strategy, p, 
     axis = choose_index(strategy.axis_pmf, u[:, 0])
     lobe = choose_index(profile.lobe_pmf, u[:, 1])
     rm = profile.rm[lobe]
-    r = np.empty(spp)
-    for k, lobe_k in enumerate(profile.lobes):
-        chosen = lobe == k
-        r[chosen] = lobe_k.warp(u[chosen, 2])
+    r = sample_radii(profile.lobes, lobe, u[:, 2])
     hits, normals, valid = probe_crossings(scene, frame, p, axis, r, 2.0 * np.pi * u[:, 3], np.sqrt(rm**2 - r**2))
 
     f = lobe_integrand(scene, profile, p, hits, normals, valid)                        # (spp, 2, K, 3)
@@ -62,6 +59,15 @@ def sample_contributions(scene: Scene, profile: Profile, strategy: Strategy, p, 
     with np.errstate(divide="ignore", invalid="ignore"):
         per_hit = np.where((valid & (density > 0))[..., None], numerator / density[..., None], 0.0)
     return select_hits(per_hit, valid, strategy.hits, rng.random(valid.shape))
+
+
+def sample_radii(lobes, lobe, u, warp=lambda lobe_k, u: lobe_k.warp(u)) -> np.ndarray:
+    """A radius per sample from its chosen lobe: ``warp(lobes[lobe[i]], u[i])``, one call per lobe."""
+    r = np.empty(len(u))
+    for k, lobe_k in enumerate(lobes):
+        chosen = lobe == k
+        r[chosen] = warp(lobe_k, u[chosen])
+    return r
 
 
 def choose_index(pmf, u) -> np.ndarray:

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from scipy import optimize
 
-from reference.estimator import choose_index, lobe_integrand, probe_crossings, select_hits
+from reference.estimator import choose_index, lobe_integrand, probe_crossings, sample_radii, select_hits
 from reference.frame import cycles_basis, orthonormal_basis
 from reference.lighting import irradiance
 from reference.lobes import BurleyLobe, GaussianLobe
@@ -92,10 +92,7 @@ def pbrt_v3(scene, profile, p, n, spp, rng):
         rows = channel == c
         if totals[c] > 0:
             lobe[rows] = choose_index(profile.weights[:, c], u[rows, 2])
-    r = np.empty(spp)
-    for k, lobe_k in enumerate(profile.lobes):
-        rows = lobe == k
-        r[rows] = lobe_k.warp_plane(u[rows, 3])
+    r = sample_radii(profile.lobes, lobe, u[:, 3], lambda lobe_k, x: lobe_k.warp_plane(x))
     reach = np.nan_to_num(rmax[channel], nan=0.0)
     kept = r <= reach
     half = np.sqrt(np.maximum(reach**2 - r**2, 0.0))
@@ -143,10 +140,7 @@ def cycles_28(scene, profile, p, n, spp, rng):
     u = rng.random((spp, 4))
     axis = choose_index(PEER_AXIS_PMF, u[:, 0])
     lobe = choose_index(q, u[:, 1])
-    r = np.empty(spp)
-    for k, lobe_k in enumerate(profile.lobes):
-        rows = lobe == k
-        r[rows] = lobe_k.warp(u[rows, 2])
+    r = sample_radii(profile.lobes, lobe, u[:, 2])
     rm = profile.rm[lobe]
     hits, normals, valid = probe_crossings(scene, frame, p, axis, r, 2.0 * np.pi * u[:, 3], np.sqrt(rm**2 - r**2))
     d = np.linalg.norm(hits - p, axis=-1)
@@ -186,11 +180,8 @@ def appleseed(scene, profile, p, n, spp, rng):
     u = rng.random((spp, 4))
     axis = choose_index(PEER_AXIS_PMF, u[:, 0])
     lobe = choose_index(q, u[:, 1])
-    r = np.empty(spp)
-    for k, lobe_k in enumerate(profile.lobes):
-        rows = lobe == k
-        r[rows] = np.sqrt(-2.0 * lobe_k.v * np.log1p(u[rows, 2] * math.expm1(-rmax**2 / (2.0 * lobe_k.v))))
-    r = np.minimum(r, np.nextafter(rmax, 0.0))
+    truncated_at_rmax = lambda lobe_k, x: np.sqrt(-2.0 * lobe_k.v * np.log1p(x * math.expm1(-rmax**2 / (2.0 * lobe_k.v))))
+    r = np.minimum(sample_radii(profile.lobes, lobe, u[:, 2], truncated_at_rmax), np.nextafter(rmax, 0.0))
     hits, normals, valid = probe_crossings(scene, frame, p, axis, r, 2.0 * np.pi * u[:, 3], np.sqrt(rmax**2 - r**2))
     f = lobe_integrand(scene, profile, p, hits, normals, valid).sum(axis=2)
     r_a, cos_a = _radii_and_cosines(frame, p, hits, normals)

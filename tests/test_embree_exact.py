@@ -14,10 +14,8 @@ pdf is caught with probability ~1 (the test asserts that it is).
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from scipy import stats
 
-from impl_numpy import density
 from impl_numpy.render import estimate_point
 from reference.exact import exact_value
 from reference.profile import parse_profile
@@ -70,16 +68,6 @@ def test_embree_matches_the_exact_values():
     """False-positive rate 1e-3; catches any bias above ~0.5 % at one point (missed hits, wrong E, wrong p)."""
     z = z_scores()
     assert not rejects(z), f"max |z| = {np.nanmax(np.abs(z)):.2f}"
-
-
-@pytest.fixture
-def wrong_pdf(monkeypatch):
-    """Every density of impl_numpy scaled by 1.02 (a plausible normalisation slip)."""
-    for name in ("mis_terms", "single_terms"):
-        right = getattr(density, name)
-        monkeypatch.setattr(density, name, lambda *a, _f=right: (lambda f, p: (f, 1.02 * p))(*_f(*a)))
-    right_disk = density.uniform_disk_pdf
-    monkeypatch.setattr(density, "uniform_disk_pdf", lambda *a: 1.02 * right_disk(*a))
 
 
 def test_a_pdf_wrong_by_2_percent_is_caught(wrong_pdf):

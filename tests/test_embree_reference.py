@@ -27,7 +27,6 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from impl_numpy import density
 from impl_numpy.render import render as embree_render
 from reference.profile import parse_profile
 from reference.render import render as reference_render
@@ -86,16 +85,6 @@ def test_embree_agrees_with_the_reference_per_pixel(reference_images):
     pixel, pooled, pixel_level, pooled_level = disagreement(renders(embree_render, SEED + 1), reference_images)
     assert pixel >= pixel_level, f"a pixel disagrees: p = {pixel:.2e} < {pixel_level:.2e}"
     assert pooled >= pooled_level, f"an image disagrees: p = {pooled:.2e} < {pooled_level:.2e}"
-
-
-@pytest.fixture
-def wrong_pdf(monkeypatch):
-    """Every density of impl_numpy scaled by 1.02."""
-    for name in ("mis_terms", "single_terms"):
-        right = getattr(density, name)
-        monkeypatch.setattr(density, name, lambda *a, _f=right: (lambda f, p: (f, 1.02 * p))(*_f(*a)))
-    right_disk = density.uniform_disk_pdf
-    monkeypatch.setattr(density, "uniform_disk_pdf", lambda *a: 1.02 * right_disk(*a))
 
 
 def test_a_pdf_wrong_by_2_percent_is_caught(reference_images, wrong_pdf):

@@ -47,7 +47,7 @@ def test_injected_variance_regression_is_flagged(store_path, tmp_path):
     assert done.returncode == 1, done.stdout + done.stderr
     flagged = [line for line in done.stdout.splitlines() if line.startswith("  REGRESSION")]
     assert all("embree · mis-uniform/mis/all" in line for line in flagged), flagged
-    assert {spp for spp in (16, 64) if any(f"variance: " in l and f"· {spp} spp" in l for l in flagged)} == {16, 64}
+    assert {spp for spp in (16, 64) if any("variance: " in l and f"· {spp} spp" in l for l in flagged)} == {16, 64}
 
 
 def test_statistically_identical_run_is_not_flagged(store_path, tmp_path):
