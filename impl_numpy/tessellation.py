@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from suites.errors import InputError
 from suites.scene import Box, HalfSpace, Sphere
 
 # Chord error bound: relative to the sphere radius (curvature: the facets'
@@ -126,15 +127,28 @@ def chord_tolerance(radius: float, rm_min: float) -> float:
 
 
 def sphere_mesh(sphere: Sphere, tolerance: float) -> Mesh:
-    """The coarsest geodesic sphere whose chord error is at most `tolerance` (or the finest allowed)."""
+    """The coarsest geodesic sphere whose chord error is at most `tolerance`.
+
+    Raises
+    ------
+    InputError
+        If even the finest mesh allowed (``MAX_SPHERE_SUBDIVISION``) misses the
+        tolerance: a kernel that small would see the facets, not the sphere.
+    """
     # Chord error of a facet of angular size theta is about R theta^2 / 6 with
     # theta ~ 1.2 x 1.107 / n (icosahedron edge angle, stretched by projection).
     n = max(1, math.ceil(1.33 / math.sqrt(6.0 * tolerance / sphere.radius)))
+    finest = sphere.radius * (1.33 / MAX_SPHERE_SUBDIVISION) ** 2 / 6.0  # measured: 1.82e-6 R at n = 400
+    if finest > tolerance:
+        raise InputError("--profile", f"the smallest lobe needs a sphere mesh with chord error <= {tolerance:.3g} mm "
+                         f"(1e-3 Rm_min), finer than the embree implementation's limit of "
+                         f"{20 * MAX_SPHERE_SUBDIVISION**2} triangles ({finest:.3g} mm); use --impl reference")
     while True:
         mesh = geodesic_sphere_mesh(sphere, min(n, MAX_SPHERE_SUBDIVISION))
         if mesh.chord_error <= tolerance or n >= MAX_SPHERE_SUBDIVISION:
             return mesh
         n = math.ceil(n * 1.1)
+
 
 
 def geodesic_sphere_mesh(sphere: Sphere, n: int) -> Mesh:

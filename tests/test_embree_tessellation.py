@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from impl_numpy.context import build_context
 from impl_numpy.tessellation import (CHORD_TOLERANCE_RADIUS, CHORD_TOLERANCE_RM, chord_tolerance,
@@ -57,3 +58,14 @@ def test_tessellation_bias_is_far_below_the_statistical_resolution():
     assert slope / row["chord_error"] * default < 1e-4
     assert row["relative_bias"] < 0 < -row["relative_bias"] - 4 * row["relative_stderr"]  # resolved at n = 8
     assert geodesic_sphere_mesh(scene.object, 8).chord_error == row["chord_error"]
+
+
+def test_a_kernel_finer_than_the_finest_sphere_mesh_is_refused():
+    """Rm = 3.5e-5 mm asks for a chord error of 3.5e-8 mm, beyond the 3.2M-triangle limit: the
+    embree implementation refuses with the limit in the message instead of returning the
+    facets' answer (at v = 1e-14 the estimate was silently 0 before this check)."""
+    from impl_numpy.render import estimate_point
+    from suites.errors import InputError
+
+    with pytest.raises(InputError, match="chord error"):
+        estimate_point(load_scene("sphere"), parse_profile("gaussian:v=1e-10"), Strategy(), (0.6, 0.0, 0.8), 64, 0)
