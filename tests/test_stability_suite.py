@@ -1,0 +1,34 @@
+"""`bssrdf-bench run stability` (issue 7): every hard case passes or is refused with its limit.
+
+A pass is a job with no NaN/Inf and no bias detected against the exact value
+(the metric's Šidák-corrected test: 1% family-wise false-positive rate per
+job, so a clean run of ~70 jobs flags one by chance with probability ~0.5 at
+most; the fixed seeds make this run reproducible, and it flags none). A
+refusal is an `InputError` that names the limit it hit. A NaN, a detected
+bias, or a crash fails the test.
+"""
+
+from __future__ import annotations
+
+import json
+
+from reports.html.tables import stability_status
+from suites.store import Store
+from tests.cli import bench
+
+REFUSALS = {("embree", "sphere", "gaussian:v=1e-10"): "chord error"}  # below the finest sphere mesh
+
+
+def test_stability_suite_passes_or_refuses_every_case(tmp_path):
+    store = tmp_path / "stability.sqlite"
+    done = bench("run", "stability", "--store", store, "--json", timeout=1200)
+    summary = json.loads(done.stdout)
+    results = Store(store).results(summary["run_id"])
+    assert len(results) == summary["jobs"] >= 70
+    for _, job in results.iterrows():
+        status = stability_status(job, job["nan_count"], job["inf_count"])
+        expected = REFUSALS.get((job["impl"], job["scene"], job["profile"]))
+        if expected:
+            assert status == "refused" and expected in job["error"], (job["job_key"], job["error"])
+        else:
+            assert status.startswith("pass"), (job["job_key"], status, job["error"], job["bias_p_sidak"])
