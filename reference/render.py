@@ -73,7 +73,7 @@ def render(scene: Scene, profile: Profile, strategy: Strategy, spp: int, seed: i
                     continue
                 s = sample_contributions(scene, profile, strategy, points[i, j], normals[i, j], spp, rng)
                 mean[i, j] = s.mean(axis=0)
-                var[i, j] = s.var(axis=0, ddof=1) / spp
+                var[i, j] = s.var(axis=0, ddof=1) / spp if spp > 1 else np.inf  # undefined from one sample
                 bar.update()
     bar.close()
     return RenderResult(mean=mean, var=var, mask=mask, spp=spp, seconds=time.perf_counter() - start,
