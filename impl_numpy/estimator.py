@@ -5,6 +5,7 @@ For every kept hit x of a sample's probe segment, with selection weight w:
 - lobe ``mis``:    w f_c(x) / p(x),            f_c = R_c(|x - P|) E_c(x)
 - lobe ``single``: w w[k, c] R_k(d) 1[d < Rm_k] E_c(x) / p_k(x)
 - ``uniform-disk``: w f_c(x) / (|N . n(x)| / (pi Rm^2))
+- a peer (``pbrt-v3``, ``cycles-2.8``, ``appleseed``): its renderer's own weight (impl_numpy/peers.py)
 
 and a sample's value is the sum over its hits. Written independently of the
 reference estimator (the cross-check compares the two); only the profile's
@@ -20,6 +21,7 @@ import numpy as np
 from impl_numpy import density
 from impl_numpy.irradiance import irradiance
 from impl_numpy.multi_hit import probe_hits
+from impl_numpy.peers import peer_hits
 from impl_numpy.probes import sample_probes
 from impl_numpy.selection import select_hits
 
@@ -36,6 +38,9 @@ def sample_values(ctx, strategy, P: np.ndarray, frames: np.ndarray, rng: np.rand
     """One estimator sample per row of `P` (n, 3) with shading `frames` (n, 3, 3)."""
     profile = ctx.profile
     n = len(P)
+    if strategy.peer is not None:
+        ray, contribution, casts, shadow_rays, zero = peer_hits(ctx, strategy.peer, P, frames, rng)
+        return SampleBatch(_per_sample(ray, contribution, n), casts, shadow_rays, zero)
     probes = sample_probes(profile, strategy, P, frames, rng.random((n, 4)))
     ray, x, prim, casts = probe_hits(ctx.object, probes.start, probes.axis, probes.length)
     kept, weight = select_hits(ray, n, strategy.hits, rng)
@@ -51,6 +56,10 @@ def sample_values(ctx, strategy, P: np.ndarray, frames: np.ndarray, rng: np.rand
     positive = p > 0
     contribution = np.zeros_like(f)
     contribution[positive] = (weight[positive] / p[positive])[:, None] * f[positive] * E[positive]
-    values = np.stack([np.bincount(ray, weights=contribution[:, c], minlength=n) for c in range(3)], axis=1)
     zero = int(np.count_nonzero(~positive & np.any(f * E > 0, axis=1)))
-    return SampleBatch(values, casts, shadow_rays, zero)
+    return SampleBatch(_per_sample(ray, contribution, n), casts, shadow_rays, zero)
+
+
+def _per_sample(ray: np.ndarray, contribution: np.ndarray, n: int) -> np.ndarray:
+    """Sum the hits' contributions (h, 3) of each of the n samples: shape (n, 3)."""
+    return np.stack([np.bincount(ray, weights=contribution[:, c], minlength=n) for c in range(3)], axis=1)

@@ -50,6 +50,8 @@ def sample_probes(profile, strategy, P: np.ndarray, frames: np.ndarray, u: np.nd
     comes from the chosen lobe's warp (or is uniform over the disk of radius
     ``Rm_max`` for the baseline), the angle is uniform.
     """
+    if strategy.peer is not None:  # a peer samples its own probes (impl_numpy/peers.py)
+        raise ValueError(f"sample_probes: {strategy.peer!r} is a peer strategy, not a SPEC §3 one")
     n = len(P)
     rows = np.arange(n)
     if strategy.baseline:

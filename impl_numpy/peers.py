@@ -1,0 +1,63 @@
+"""Peer strategies on Embree (issue 8): what pbrt-v3, Cycles 2.8 and appleseed ship, batched.
+
+Each peer module (peer_pbrt, peer_cycles, peer_appleseed) gives
+
+- ``sample_probes(profile, P, frames, rng) -> PeerProbes``: its probe segments;
+- ``select(probes, ray, normal, n, rng) -> (kept, weight)``: its hit choice;
+- ``weigh(profile, probes, ray, x - P, normal) -> (f (h, 3), p (h,))``: the value of a
+  kept hit is ``weight f_c E_c / p``.
+
+They follow the published formulas (docs/peers-sources.md) and are written
+independently of reference/peers.py; only constants and pure math
+(``pbrt_channel_rmax``, ``appleseed_rmax``, ``cycles_kernel``) are shared.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from impl_numpy import peer_appleseed, peer_cycles, peer_pbrt
+from impl_numpy.irradiance import irradiance
+from impl_numpy.multi_hit import probe_hits
+from suites.scene import HalfSpace
+
+PEER_MODULES = {"pbrt-v3": peer_pbrt, "cycles-2.8": peer_cycles, "appleseed": peer_appleseed}
+
+
+def _surface(obj, normal: np.ndarray) -> np.ndarray:
+    """Hits on the object's surface: a half-space's mesh is a box whose top face alone is surface
+    (pbrt's and appleseed's probes reach up to 1.05 Rm_max, and may touch the box's other faces)."""
+    if isinstance(obj, HalfSpace):
+        return normal[:, 2] > 0.5
+    return np.ones(len(normal), dtype=bool)
+
+
+def peer_hits(ctx, peer: str, P: np.ndarray, frames: np.ndarray, rng: np.random.Generator):
+    """The kept hits of one sample per row of `P` (n, 3) for a named peer.
+
+    Returns
+    -------
+    ray : ndarray (h,)
+        The sample of every kept hit.
+    contribution : ndarray (h, 3)
+        Its value, weight f_c E_c / p (0 where p = 0 or is infinite).
+    probe_rays, shadow_rays, zero_pdf_hits : int
+    """
+    module = PEER_MODULES[peer]
+    n = len(P)
+    probes = module.sample_probes(ctx.profile, P, frames, rng)
+    alive = np.nonzero(probes.alive)[0]
+    ray, x, prim, casts = probe_hits(ctx.object, probes.start[alive], probes.direction[alive],
+                                     probes.length[alive])
+    ray, normal = alive[ray], ctx.object.normals[prim]
+    on = _surface(ctx.scene.object, normal)
+    ray, x, normal = ray[on], x[on], normal[on]
+    kept, weight = module.select(probes, ray, normal, n, rng)
+    ray, x, normal = ray[kept], x[kept], normal[kept]
+    E, shadow_rays = irradiance(ctx.shadow, ctx.scene.lights, x, normal)
+    f, p = module.weigh(ctx.profile, probes, ray, x - P[ray], normal)
+    usable = (p > 0) & np.isfinite(p)
+    contribution = np.zeros_like(f)
+    contribution[usable] = (weight[usable] / p[usable])[:, None] * f[usable] * E[usable]
+    zero = int(np.count_nonzero((p == 0) & np.any(f * E > 0, axis=1)))
+    return ray, contribution, casts, shadow_rays, zero
