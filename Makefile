@@ -24,10 +24,14 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pytest -q tests/benchmarks --benchmark-only --benchmark-autosave --benchmark-save-data
 
+# The report runs even when jobs failed (it flags ok -> failed as a regression); the target fails if anything did.
 nightly: $(STAMP)
-	$(BENCH) run nightly --store $(STORE)
-	$(PY) -m pytest -q tests/benchmarks --benchmark-only --benchmark-autosave --benchmark-save-data
-	$(BENCH) report latest --suite nightly --baseline previous --store $(STORE) --out results/report-nightly --fail-on-regression
+	status=0; \
+	$(BENCH) run nightly --store $(STORE) || status=1; \
+	$(PY) -m pytest -q tests/benchmarks --benchmark-only --benchmark-autosave --benchmark-save-data || status=1; \
+	$(BENCH) report latest --suite nightly --baseline previous --store $(STORE) --out results/report-nightly \
+		--fail-on-regression || status=1; \
+	exit $$status
 
 clean:
 	rm -rf $(VENV) .benchmarks results

@@ -18,10 +18,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from scipy.optimize import nnls
@@ -157,16 +154,3 @@ def profile_toml(fit: ProfileFit, name: str, comments: list[str]) -> str:
             lines += ["[[lobes]]", 'type = "gaussian"', f"v = {float(v)!r}",
                       f"weights = [{', '.join(repr(float(x)) for x in w)}]", ""]
     return "\n".join(lines)
-
-
-def write_text_atomic(path: str | Path, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

@@ -1,40 +1,30 @@
-"""OpenEXR files for images: float32 channels plus string metadata, written atomically.
-
-A file is written to a temporary name beside its destination and renamed into
-place, so an interrupted write (Ctrl-C, SIGKILL) never leaves a half file.
-"""
+"""OpenEXR files for images: float32 channels plus string metadata, written atomically."""
 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import OpenEXR
 
 from suites.errors import InputError
+from suites.files import atomic_write
 
 METADATA_KEY = "bssrdf_bench"
 
 
 def write_exr(path: str | Path, channels: dict[str, np.ndarray], metadata: dict) -> None:
     """Write float32 ``channels`` (all H x W) and JSON ``metadata`` to ``path`` atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage,
               METADATA_KEY: json.dumps(metadata, sort_keys=True, default=str)}
     data = {name: np.ascontiguousarray(a, dtype=np.float32) for name, a in channels.items()}
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp.exr", dir=path.parent)
-    os.close(fd)
-    try:
+
+    def write(tmp):
         with OpenEXR.File(header, data) as f:
             f.write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+    atomic_write(path, write)
 
 
 def read_exr(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
@@ -49,3 +39,12 @@ def read_exr(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
     if isinstance(raw, bytes):
         raw = raw.decode()
     return channels, json.loads(raw)
+
+
+def readable_exr(path: str | Path) -> bool:
+    """Whether `path` holds an EXR that reads (a cache entry that is missing or damaged does not)."""
+    try:
+        read_exr(path)
+    except InputError:
+        return False
+    return True

@@ -160,7 +160,7 @@ def build_page(store: Store, run_id: str, baseline: str | None, benchmarks_dir, 
     results = normalise(store.results(run_id))
     baseline_id = resolve_baseline(store, run, baseline)
     if baseline_id is not None:
-        store.run(baseline_id)  # InputError if unknown
+        store.run(baseline_id, field="--baseline")
     bench_files = load_benchmark_files(benchmarks_dir) if benchmarks_dir else []
     comparison = compare(store, results, baseline_id, bench_files, alpha)
     history = [(r, normalise(store.results(r["run_id"]))) for r in reversed(store.runs(run["suite"])[:HISTORY_RUNS])]
@@ -253,6 +253,7 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
     alpha : float
         Family-wise false-positive rate of the regression tests and of the per-pixel bias maps.
     """
+    out = check_report_dir(out_dir, store_path)
     store = Store(store_path, create=False)
     try:
         run_id = resolve_run(store, run_id)
@@ -261,10 +262,11 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
         html, scripts, comparison = build_page(store, run_id, baseline, benchmarks_dir, fit_files, alpha)
     finally:
         store.close()
-    out = Path(out_dir)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
+        os.chmod(tmp, 0o777 & ~_umask())
+        (tmp / REPORT_MARKER).write_text("written by bssrdf-bench report; the folder is replaced on the next report\n")
         (tmp / "static").mkdir()
         (tmp / "data").mkdir()
         for name in ("report.js", "report.css"):
@@ -285,6 +287,30 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out / "index.html", comparison
+
+
+REPORT_MARKER = ".bssrdf-report"
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def check_report_dir(out_dir, store_path) -> Path:
+    """The report folder, refused unless it is new or a report folder we wrote: it is replaced
+    whole, so it must never be a folder that holds anything else (the store, its images)."""
+    out = Path(out_dir).resolve()
+    store = Path(store_path).resolve()
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", f"{out_dir} is a file, not a folder")
+    if store.is_relative_to(out):
+        raise InputError("--out", f"{out_dir} holds the results store {store_path}; choose a folder of its own")
+    if out.is_dir() and any(out.iterdir()) and not (out / REPORT_MARKER).is_file():
+        raise InputError("--out", f"{out_dir} exists and is not a report folder written by bssrdf-bench; "
+                                  "choose a new or empty folder")
+    return out
 
 
 def write_report(store_path, run_id: str, out_dir, baseline: str | None = None, **options) -> Path:

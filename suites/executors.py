@@ -13,6 +13,8 @@ import os
 import signal
 from concurrent.futures.process import BrokenProcessPool
 
+from suites.errors import InputError
+
 
 def cpu_count() -> int:
     """Cores this process may use."""
@@ -86,7 +88,10 @@ class DaskPool:
             self._client = Client(self._cluster)
             self.workers = local
         else:
-            self._client = Client(address, timeout="30s")
+            try:
+                self._client = Client(address, timeout="30s")
+            except (OSError, ValueError, TimeoutError) as exc:
+                raise InputError("--scheduler", f"cannot reach a Dask scheduler at {address!r} ({exc})") from None
             self.workers = sum(self._client.nthreads().values())
         self.address = self._client.scheduler.address
 

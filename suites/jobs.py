@@ -9,8 +9,11 @@ any worker, in any order.
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib.util
 import json
+from pathlib import Path
 from dataclasses import dataclass, field
 from importlib import metadata
 
@@ -36,11 +39,20 @@ def derive_seed(seed: int, identity: str) -> int:
     return int(rng_for(seed, "job", identity).integers(SEED_BOUND))
 
 
+@functools.cache
 def _code_version() -> str:
+    """The package version and a hash of the code that computes reference images (the exact
+    integrals, the ground truth): a change to either makes every cached reference stale."""
     try:
-        return metadata.version("bssrdf-bench")
+        version = metadata.version("bssrdf-bench")
     except metadata.PackageNotFoundError:
-        return "unknown"
+        version = "unknown"
+    digest = hashlib.sha256()
+    for package in ("reference", "impl_mitsuba"):
+        root = Path(importlib.util.find_spec(package).origin).parent
+        for path in sorted(root.rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode() + path.read_bytes())
+    return f"{version}+{digest.hexdigest()[:16]}"
 
 
 @dataclass(frozen=True)

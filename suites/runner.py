@@ -30,6 +30,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from reference.exr import readable_exr
 from suites.errors import InputError
 from suites.executors import cpu_count
 from suites.jobs import GROUND_TRUTH_IMPLS, Job, Reference
@@ -195,7 +196,7 @@ def _execute(pending: list[Job], store: Store, pool, run_id: str, progress: bool
                 record(job, failed_outcome(outcome["error"]))
 
     for ref, rel in ref_paths.items():
-        if not (root / rel).exists():
+        if not readable_exr(root / rel):  # missing, or damaged: rendered again (written atomically)
             submit("ref", ref)
             waiting[ref] = []
     for job in pending:

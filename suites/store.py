@@ -57,8 +57,9 @@ def utc_now() -> str:
 
 
 class Store:
-    """An open results store. ``Store(path)`` creates the file if it does not exist
-    (``create=False``: a missing file is an `InputError`)."""
+    """An open results store. ``Store(path)`` creates the file if it does not exist;
+    ``create=False`` opens an existing store to read, without writing to the file
+    (a missing file or one that is not a store is an `InputError`)."""
 
     def __init__(self, path: str | Path, create: bool = True):
         self.path = Path(path)
@@ -69,7 +70,7 @@ class Store:
         try:
             self._db = sqlite3.connect(self.path, timeout=BUSY_TIMEOUT_MS / 1000, isolation_level=None)
             self._db.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
-            self._init_schema()
+            self._init_schema() if create else self._check_existing()
         except sqlite3.DatabaseError as exc:
             raise InputError("--store", f"{self.path} is not a usable SQLite store ({exc})") from None
 
@@ -80,6 +81,13 @@ class Store:
 
     def close(self):
         self._db.close()
+
+    def _check_existing(self):
+        """A store opened only to read is checked, never written: no tables, no pragmas."""
+        app_id = self._db.execute("PRAGMA application_id").fetchone()[0]
+        tables = {r[0] for r in self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if app_id != APPLICATION_ID or not set(SCHEMA) <= tables:
+            raise InputError("--store", f"{self.path} is not a bssrdf-bench results store")
 
     def _init_schema(self):
         db = self._db
@@ -163,13 +171,13 @@ class Store:
                "FROM runs r" + (" WHERE r.suite = ?" if suite else "") + " ORDER BY r.started_at DESC, r.run_id DESC")
         return [_run_dict(row) for row in self._query(sql, (suite,) if suite else ())]
 
-    def run(self, run_id: str) -> dict:
-        """One run's row; `InputError` if the store has no such run."""
+    def run(self, run_id: str, field: str = "--run") -> dict:
+        """One run's row; `InputError` naming `field` if the store has no such run."""
         rows = self._query("SELECT r.*, (SELECT COUNT(*) FROM jobs j WHERE j.run_id = r.run_id) AS jobs, "
                            "(SELECT COUNT(*) FROM jobs j WHERE j.run_id = r.run_id AND j.status = 'failed') "
                            "AS failed FROM runs r WHERE r.run_id = ?", (run_id,))
         if not rows:
-            raise InputError("--run", f"no run {run_id!r} in {self.path}")
+            raise InputError(field, f"no run {run_id!r} in {self.path}")
         return _run_dict(rows[0])
 
     def job_keys(self, run_id: str) -> set[str]:

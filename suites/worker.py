@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from reference.exr import read_exr, write_exr
+from reference.exr import read_exr, readable_exr, write_exr
 from reference.profile import parse_profile
 from reference.strategy import Strategy
 from reports.metrics import job_metrics
@@ -81,10 +81,10 @@ def read_reference(path: str | Path) -> tuple[np.ndarray, np.ndarray | None, np.
 
 
 def run_reference(ref: Reference, path: str) -> dict:
-    """Compute a reference image into the cache at ``path`` (unless another run already has)."""
+    """Compute a reference image into the cache at ``path`` (unless a readable one is there)."""
     start = time.perf_counter()
     try:
-        if not Path(path).exists():
+        if not readable_exr(path):
             scene = with_resolution(load_scene(ref.scene_src or ref.scene), ref.resolution)
             meta = {"kind": ref.kind, "identity": ref.identity, "scene_digest": scene.digest}
             if ref.kind == "exact":

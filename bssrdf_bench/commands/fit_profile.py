@@ -8,10 +8,11 @@ import numpy as np
 
 from bssrdf_bench.commands.ground_truth import cache_dir_from
 from impl_mitsuba.cache import default_cache_dir
-from impl_mitsuba.fit import fit_medium, profile_toml, write_text_atomic
+from impl_mitsuba.fit import fit_medium, profile_toml
 from impl_mitsuba.medium import parse_medium
 from impl_mitsuba.scene_dict import ROULETTE_MODES
 from reference.profile import parse_profile
+from suites.files import output_file, write_text_atomic
 
 HELP = "fit a sum-of-Gaussians profile to a medium's volpath edge-spread function (profile TOML)"
 
@@ -33,6 +34,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     logging.basicConfig(level=logging.WARNING)
+    output_file(args.out)  # refuse a bad path before rendering
     medium = parse_medium(args.medium)
     fit, scene, result = fit_medium(medium, args.spp, args.seed, cache_dir_from(args), args.columns, args.rows,
                                     args.roulette, progress=True)

@@ -11,6 +11,7 @@ from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.medium import parse_medium
 from impl_mitsuba.scene_dict import ROULETTE_MODES
 from reference.exr import write_exr
+from suites.files import output_file
 from suites.scene import load_scene
 
 HELP = "render the Mitsuba 3 volpath ground truth of a scene filled with a medium (EXR)"
@@ -41,6 +42,7 @@ def cache_dir_from(args):
 
 def run(args) -> int:
     logging.basicConfig(level=logging.WARNING)
+    output_file(args.out)  # refuse a bad path before rendering
     scene, medium = load_scene(args.scene), parse_medium(args.medium)
     result = render_ground_truth(scene, medium, args.spp, args.seed, progress=True,
                                  cache_dir=cache_dir_from(args), max_depth=args.max_depth, roulette=args.roulette)

@@ -17,7 +17,7 @@ import numpy as np
 
 from bssrdf_bench.commands.ground_truth import cache_dir_from
 from impl_mitsuba.cache import default_cache_dir
-from impl_mitsuba.fit import fit_medium, profile_toml, write_text_atomic
+from impl_mitsuba.fit import fit_medium, profile_toml
 from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.medium import parse_medium
 from impl_mitsuba.scene_dict import ROULETTE_MODES
@@ -27,6 +27,7 @@ from reference.results import RenderResult
 from reference.strategy import Strategy
 from reports.metrics import RELMSE_EPSILON, relmse, ssim
 from suites.errors import InputError
+from suites.files import write_text_atomic
 from suites.scene import BUILTIN_SCENES, load_scene
 
 HELP = "compare a profile fitted to a medium (fast implementation) with the medium's volpath ground truth"

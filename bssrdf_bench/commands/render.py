@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import sys
 from importlib.metadata import version
-from pathlib import Path
 
 from bssrdf_bench.implementations import implementation
 from bssrdf_bench.options import add_sampling, add_scene_profile, add_strategy, spp_from, strategy_from
 from reference.exr import write_exr
 from reference.profile import parse_profile
 from suites.errors import InputError
+from suites.files import output_file
 from suites.scene import load_scene
 
 HELP = "render the scene's camera view with one implementation and strategy into an OpenEXR file"
@@ -37,15 +37,11 @@ def metadata(scene, profile, strategy, spp, seed, impl) -> dict:
 
 
 def run(args) -> int:
-    out = Path(args.out)
+    out = output_file(args.out)
     if out.suffix.lower() != ".exr":
         raise InputError("--out", f"must name an .exr file, got {args.out!r}")
-    if out.is_dir():
-        raise InputError("--out", f"{args.out!r} is a directory")
     if args.threads is not None and args.threads < 1:
         raise InputError("--threads", f"must be >= 1, got {args.threads}")
-    if args.seed < 0:
-        raise InputError("--seed", f"must be >= 0, got {args.seed}")
     scene, profile = load_scene(args.scene), parse_profile(args.profile)
     strategy, spp = strategy_from(args), spp_from(args)
     result = implementation(args.impl).render(scene, profile, strategy, spp, args.seed, progress=True,

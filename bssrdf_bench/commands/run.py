@@ -40,11 +40,9 @@ def _pool(args):
 
 
 def _report(store_path: Path, run_id: str) -> str | None:
-    """The reports package's site for the run, if that package provides one."""
-    try:
-        from reports.site import write_report
-    except ImportError:
-        return None
+    """The run's report beside the store, or None (with the reason on stderr) if it fails."""
+    from reports.site import write_report
+
     out_dir = store_path.parent / "reports" / run_id
     try:
         path = write_report(store_path, run_id, out_dir, baseline=None)
@@ -73,6 +71,10 @@ def run(args) -> int:
 
     suite = load_suite(args.suite)
     _check(args)
+    if args.resume:
+        reader = Store(args.store, create=False)  # a run to resume must exist: create nothing otherwise
+        reader.run(args.resume, field="--resume")
+        reader.close()
     store = Store(args.store)
     pool = _pool(args)
     try:
@@ -89,7 +91,7 @@ def run(args) -> int:
         if report is None:
             print(summary_table(store.results(summary.run_id)))
         print(f"{summary.jobs} jobs, {summary.failed} failed; results in {store.path}"
-              + (f", report {report}" if report else " (no report: the reports package has none yet)"))
+              + (f", report {report}" if report else " (no report, see above)"))
         print(summary.run_id)
     store.close()
     return 1 if summary.failed else 0
