@@ -18,9 +18,9 @@ from PIL import Image
 from scipy import stats
 
 from reference.exr import read_exr
-from reports.metrics import t_testable
+from reports.metrics import RELMSE_EPSILON, t_testable
 
-RELATIVE_EPS = 1e-2  # SPEC §6: relMSE = mean (img - ref)^2 / (ref^2 + eps); the error map uses the same eps
+RELATIVE_EPS = RELMSE_EPSILON  # the error map's eps is relMSE's (SPEC §6)
 
 # viridis (matplotlib's perceptually uniform map), sampled at 0, 0.1, ..., 1
 _VIRIDIS = np.array([
@@ -57,11 +57,6 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     """The sRGB transfer function (IEC 61966-2-1) of linear values clipped to [0, 1]."""
     x = np.clip(linear, 0.0, 1.0)
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
-
-
-def tone_map(rgb: np.ndarray, exposure: float = 0.0) -> np.ndarray:
-    """Linear radiance to display [0, 1]: scale by ``2**exposure``, clip, sRGB (what the page's slider does)."""
-    return srgb_encode(np.asarray(rgb, dtype=np.float64) * 2.0 ** exposure)
 
 
 def relative_error(mean: np.ndarray, ref: np.ndarray, eps: float = RELATIVE_EPS) -> np.ndarray:

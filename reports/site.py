@@ -97,13 +97,9 @@ def compare(store: Store, results, baseline_id: str | None, bench_files, alpha: 
     if baseline_id is None:
         return None
     base = normalise(store.results(baseline_id))
-    cache = {}
 
     def load(row):
-        key = (_path(row, "image_path"), _path(row, "exact_path"))
-        if key not in cache:
-            cache.clear()  # the loads alternate old/new per job: keep only the last pair
-        return cache.setdefault(key, load_job_images(store.root, *key))
+        return load_job_images(store.root, _path(row, "image_path"), _path(row, "exact_path"))
 
     changes = compare_results(base, results, load)
     if len(bench_files) >= 2:

@@ -154,7 +154,19 @@ def parse_scene(data: dict, source: str = "<dict>") -> Scene:
                       for i in range(len(occ_data)))
     camera = _parse_camera(p, p.table(data, "camera"))
     return Scene(name=name, object=obj, lights=lights, occluders=occluders, camera=camera,
-                 source=source, canonical=json.loads(json.dumps(data)))
+                 source=source, canonical=_canonical(data))
+
+
+def _canonical(value, key: str = ""):
+    """The parsed TOML with every number a float (``radius = 1`` and ``1.0`` are one scene),
+    except the pixel counts of ``resolution``."""
+    if isinstance(value, dict):
+        return {k: _canonical(v, k) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_canonical(v, key) for v in value]
+    if isinstance(value, int) and not isinstance(value, bool) and key != "resolution":
+        return float(value)
+    return value
 
 
 def _parse_object(p: "_Fields", t: dict):

@@ -63,8 +63,13 @@ class Suite:
 
     @property
     def digest(self) -> str:
-        """SHA-256 of the suite's name and job keys: a resumed run must match it."""
-        text = json.dumps([self.name, [job.key for job in self.jobs]])
+        """SHA-256 of the suite's name, job keys and the contents of the files they name
+        (scenes, profiles, media): a resumed run must match it, so an edited scene file
+        cannot be mixed into a run started with the old one."""
+        files = sorted({src for job in self.jobs for src in (job.scene_src, job.profile_src, job.medium_src)
+                        if src and Path(src).is_file()})
+        contents = [[f, hashlib.sha256(Path(f).read_bytes()).hexdigest()] for f in files]
+        text = json.dumps([self.name, [job.key for job in self.jobs], contents])
         return hashlib.sha256(text.encode()).hexdigest()
 
 
