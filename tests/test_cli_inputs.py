@@ -5,25 +5,9 @@ from __future__ import annotations
 import pytest
 
 from tests.cli import bench, bench_json
+from tests.scenes import sphere_toml
 
-GOOD_SCENE = """
-name = "hand-written"
-[object]
-shape = "sphere"
-center = [0.0, 0.0, 0.0]
-radius = 1.0
-[[lights]]
-type = "directional"
-direction = [0.0, 0.0, 1.0]
-irradiance = [1.0, 1.0, 1.0]
-[camera]
-type = "orthographic"
-origin = [0.0, 0.0, 5.0]
-target = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-width = 2.4
-resolution = [8, 8]
-"""
+GOOD_SCENE = sphere_toml()
 
 
 def assert_refused(done, *words):

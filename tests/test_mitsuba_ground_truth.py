@@ -16,26 +16,9 @@ from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.medium import parse_medium
 from reference.exr import read_exr
 from suites.scene import parse_scene
+from tests.scenes import sphere_toml
 
 BENCH = str(Path(sys.executable).with_name("bssrdf-bench"))
-SPHERE_TOML = """
-name = "tiny-sphere"
-[object]
-shape = "sphere"
-center = [0.0, 0.0, 0.0]
-radius = 1.0
-[[lights]]
-type = "directional"
-direction = [0.6, 0.0, 0.8]
-irradiance = [1.0, 1.0, 1.0]
-[camera]
-type = "orthographic"
-origin = [0.0, 0.0, 5.0]
-target = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-width = 2.4
-resolution = [RES, RES]
-"""
 
 
 def _slab(thickness, light):
@@ -82,7 +65,7 @@ def test_single_scattering_in_a_thin_slab_matches_the_closed_form():
 
 
 def _sphere(res=8):
-    return parse_scene(tomllib.loads(SPHERE_TOML.replace("RES", str(res))))
+    return parse_scene(tomllib.loads(sphere_toml(res, (0.6, 0.0, 0.8), "tiny-sphere")))
 
 
 def test_cache_hit_and_invalidation_by_scene_medium_and_spp(tmp_path):
@@ -109,7 +92,7 @@ def test_cache_hit_and_invalidation_by_scene_medium_and_spp(tmp_path):
 
 def test_command_writes_exr_with_channels_and_metadata(tmp_path):
     scene = tmp_path / "s.toml"
-    scene.write_text(SPHERE_TOML.replace("RES", "8"))
+    scene.write_text(sphere_toml(8, (0.6, 0.0, 0.8), "tiny-sphere"))
     out = tmp_path / "gt.exr"
     cmd = [BENCH, "ground-truth", "--scene", str(scene), "--medium", "sigma_t=10,albedo=0.9", "--spp", "4",
            "--out", str(out), "--cache-dir", str(tmp_path / "cache")]

@@ -6,11 +6,9 @@ import logging
 
 import numpy as np
 
-from bssrdf_bench.commands.ground_truth import cache_dir_from
-from impl_mitsuba.cache import default_cache_dir
+from bssrdf_bench.commands.ground_truth import add_ground_truth_options, cache_dir_from
 from impl_mitsuba.fit import fit_medium, profile_toml
 from impl_mitsuba.medium import parse_medium
-from impl_mitsuba.scene_dict import ROULETTE_MODES
 from reference.profile import parse_profile
 from suites.files import output_file, write_text_atomic
 
@@ -25,11 +23,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
     parser.add_argument("--columns", type=int, default=256, help="pixels across the edge (default: %(default)s)")
     parser.add_argument("--rows", type=int, default=4, help="rows averaged into the ESF (default: %(default)s)")
-    parser.add_argument("--cache-dir", default=None,
-                        help=f"ground-truth cache (default: $BSSRDF_BENCH_CACHE_DIR or {default_cache_dir()})")
-    parser.add_argument("--roulette", default="auto", choices=ROULETTE_MODES,
-                        help="Russian roulette of the ground truth (see ground-truth --help; default: %(default)s)")
-    parser.add_argument("--no-cache", action="store_true", help="render even if cached, and do not cache")
+    add_ground_truth_options(parser)
 
 
 def run(args) -> int:

@@ -24,11 +24,16 @@ def add_arguments(parser) -> None:
     parser.add_argument("--spp", type=int, required=True, help="samples per pixel (>= 2)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
     parser.add_argument("--out", required=True, help="output EXR (R, G, B, var.R, var.G, var.B, mask)")
+    parser.add_argument("--max-depth", type=int, default=-1,
+                        help="volpath max_depth: -1 unbounded (default), 2 single scattering")
+    add_ground_truth_options(parser)
+
+
+def add_ground_truth_options(parser) -> None:
+    """The ground truth's cache and Russian roulette: shared by ground-truth, fit-profile, model-error."""
     parser.add_argument("--cache-dir", default=None,
                         help=f"ground-truth cache (default: $BSSRDF_BENCH_CACHE_DIR or {default_cache_dir()})")
     parser.add_argument("--no-cache", action="store_true", help="render even if cached, and do not cache")
-    parser.add_argument("--max-depth", type=int, default=-1,
-                        help="volpath max_depth: -1 unbounded (default), 2 single scattering")
     parser.add_argument("--roulette", default="auto", choices=ROULETTE_MODES,
                         help="Russian roulette: auto (off above albedo 0.975, where Mitsuba's has infinite "
                              "variance), mitsuba (always, fast, fireflies), off (default: %(default)s)")

@@ -15,12 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from bssrdf_bench.commands.ground_truth import cache_dir_from
-from impl_mitsuba.cache import default_cache_dir
+from bssrdf_bench.commands.ground_truth import add_ground_truth_options, cache_dir_from
 from impl_mitsuba.fit import fit_medium, profile_toml
 from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.medium import parse_medium
-from impl_mitsuba.scene_dict import ROULETTE_MODES
 from reference.exr import write_exr
 from reference.profile import parse_profile
 from reference.results import RenderResult
@@ -45,11 +43,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--strategy", default="mis-uniform/mis/all", help="BSSRDF strategy (default: %(default)s)")
     parser.add_argument("--scenes", default=",".join(BUILTIN_SCENES), help="comma-separated (default: %(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
-    parser.add_argument("--cache-dir", default=None,
-                        help=f"ground-truth cache (default: $BSSRDF_BENCH_CACHE_DIR or {default_cache_dir()})")
-    parser.add_argument("--roulette", default="auto", choices=ROULETTE_MODES,
-                        help="Russian roulette of the ground truth (see ground-truth --help; default: %(default)s)")
-    parser.add_argument("--no-cache", action="store_true", help="render ground truths even if cached")
+    add_ground_truth_options(parser)
 
 
 def fitted_profile(medium, spp, seed, cache_dir, out: Path, roulette="auto"):

@@ -1,0 +1,24 @@
+"""Hand-written scene files for tests: a unit sphere under one directional light."""
+
+from __future__ import annotations
+
+
+def sphere_toml(resolution: int = 8, direction=(0.0, 0.0, 1.0), name: str = "hand-written") -> str:
+    return f'''
+name = "{name}"
+[object]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+[[lights]]
+type = "directional"
+direction = [{", ".join(repr(float(x)) for x in direction)}]
+irradiance = [1.0, 1.0, 1.0]
+[camera]
+type = "orthographic"
+origin = [0.0, 0.0, 5.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+width = 2.4
+resolution = [{resolution}, {resolution}]
+'''
