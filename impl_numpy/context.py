@@ -17,9 +17,11 @@ import numpy as np
 
 from impl_numpy.embree_scene import RayScene, build_ray_scene
 from impl_numpy.tessellation import Mesh, object_mesh, rectangle_mesh
+from reference.lobes import BurleyLobe
 from suites.scene import Box, HalfSpace, Sphere
 
 CACHE_SIZE = 4
+BURLEY_CHORD_WARNING = 1e-4  # chord error / Burley d above which the result carries a warning
 
 
 @dataclass(eq=False)
@@ -34,6 +36,21 @@ class EmbreeContext:
     def describe(self) -> dict:
         """What the tessellation is, for the result's `extra`."""
         return {"triangles": int(len(self.mesh.faces)), "chord_error": self.mesh.chord_error}
+
+    def warnings(self) -> tuple[str, ...]:
+        """What the tessellation cannot resolve, recorded with every result.
+
+        A Gaussian lobe sees a facet at depth e below P as a change of order (e / Rm)^2
+        (bounded by the chord tolerance); Burley's cusp R ~ 1/r sees it to first order, e / d
+        (nightly, sphere, burley:d=0.02: -3.5e-4 relative, detected).
+        """
+        out = []
+        for lobe in self.profile.lobes:
+            if isinstance(lobe, BurleyLobe) and self.mesh.chord_error / lobe.d > BURLEY_CHORD_WARNING:
+                out.append(f"tessellation: chord error {self.mesh.chord_error:.2g} mm is "
+                           f"{self.mesh.chord_error / lobe.d:.1g} of Burley d = {lobe.d:g} mm; "
+                           "expect a bias of that relative order")
+        return tuple(out)
 
 
 def local_origin(obj, region_lo, region_hi) -> np.ndarray:

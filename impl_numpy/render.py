@@ -95,7 +95,7 @@ def estimate_point(scene, profile, strategy, point, spp, seed) -> PointEstimate:
     stderr = np.sqrt(total.variance_of_mean()[0])
     return PointEstimate(value=total.mean[0], stderr=stderr, samples=int(spp),
                          seconds=time.perf_counter() - start, probe_rays=stats["probe_rays"],
-                         warnings=_warnings(stats))
+                         warnings=_warnings(stats) + ctx.warnings())
 
 
 def render(scene, profile, strategy, spp, seed, progress=False, threads=None) -> RenderResult:
@@ -136,4 +136,4 @@ def render(scene, profile, strategy, spp, seed, progress=False, threads=None) ->
     extra = dict(ctx.describe(), shadow_rays=stats["shadow_rays"], ray_cpu_seconds=ray_seconds,
                  job_cpu_seconds=sum(p["cpu_seconds"] for p in parts), threads=_workers(threads))
     return RenderResult(mean=mean, var=var, mask=mask, spp=int(spp), seconds=time.perf_counter() - start,
-                        probe_rays=stats["probe_rays"], warnings=_warnings(stats), extra=extra)
+                        probe_rays=stats["probe_rays"], warnings=_warnings(stats) + ctx.warnings(), extra=extra)

@@ -69,3 +69,13 @@ def test_a_kernel_finer_than_the_finest_sphere_mesh_is_refused():
 
     with pytest.raises(InputError, match="chord error"):
         estimate_point(load_scene("sphere"), parse_profile("gaussian:v=1e-10"), Strategy(), (0.6, 0.0, 0.8), 64, 0)
+
+
+def test_burley_on_a_tessellated_sphere_carries_a_warning():
+    """Burley's cusp sees the facets to first order (chord error / d): the result says so;
+    a Gaussian of the same scale, which sees them to second order, does not."""
+    from impl_numpy.render import estimate_point
+
+    burley = estimate_point(load_scene("sphere"), parse_profile("burley:d=0.02"), Strategy(), (0.6, 0.0, 0.8), 64, 0)
+    gaussian = estimate_point(load_scene("sphere"), parse_profile("gaussian:v=0.01"), Strategy(), (0.6, 0.0, 0.8), 64, 0)
+    assert any("Burley" in w for w in burley.warnings) and not gaussian.warnings
