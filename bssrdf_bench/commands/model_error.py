@@ -116,7 +116,14 @@ def run(args) -> int:
     scenes = [load_scene(name.strip()) for name in args.scenes.split(",") if name.strip()]
     if not scenes:
         raise InputError("--scenes", "names no scene")
+    names = [scene.name for scene in scenes]
+    if len(set(names)) != len(names):
+        raise InputError("--scenes", f"two scenes share a name (their folders would collide): {names}")
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", f"{args.out} is a file; give a folder")
+    # summary.json is written last: a folder without one is an interrupted run, never a stale mix.
+    (out / "summary.json").unlink(missing_ok=True)
     cache_dir = cache_dir_from(args)
     if args.profile:
         profile, fit_info = parse_profile(args.profile), {"path": args.profile}
