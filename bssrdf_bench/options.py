@@ -10,6 +10,13 @@ from reference.strategy import AXIS_PMFS, HIT_MODES, LOBE_MODES, PEERS, UNIFORM_
 from suites.errors import InputError
 
 
+DEFAULT_STORE = "results/bssrdf.sqlite"
+
+
+def add_store(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--store", default=DEFAULT_STORE, help=f"SQLite results store (default {DEFAULT_STORE})")
+
+
 def add_scene_profile(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", required=True, help="built-in scene name or TOML scene file")
     parser.add_argument("--profile", default="gaussian:v=0.01",

@@ -53,12 +53,6 @@ def colour_bar_png(name: str, width: int = 256, height: int = 12) -> bytes:
     return buf.getvalue()
 
 
-def srgb_encode(linear: np.ndarray) -> np.ndarray:
-    """The sRGB transfer function (IEC 61966-2-1) of linear values clipped to [0, 1]."""
-    x = np.clip(linear, 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
-
-
 def relative_error(mean: np.ndarray, ref: np.ndarray, eps: float = RELATIVE_EPS) -> np.ndarray:
     """Signed relative error ``(img - ref) / sqrt(ref^2 + eps)``: its square averaged is relMSE (SPEC §6)."""
     return (mean - ref) / np.sqrt(ref * ref + eps)

@@ -191,7 +191,12 @@ def tonemap(img: np.ndarray, white: float) -> np.ndarray:
     ``1.055 x^(1/2.4) - 0.055`` above. Both images of a comparison use the same
     ``white`` (taken from the reference: see `ssim`).
     """
-    x = np.clip(np.nan_to_num(np.asarray(img, dtype=np.float64) / white, nan=0.0), 0.0, 1.0)
+    return srgb_encode(np.nan_to_num(np.asarray(img, dtype=np.float64) / white, nan=0.0))
+
+
+def srgb_encode(linear: np.ndarray) -> np.ndarray:
+    """The sRGB transfer function (IEC 61966-2-1) of linear values clipped to [0, 1]."""
+    x = np.clip(linear, 0.0, 1.0)
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
 
 

@@ -38,6 +38,20 @@ def _decade_label(e: int) -> str:
     return f"1e{e}" if not -2 <= e <= 3 else _fmt(10.0 ** e)
 
 
+def _log_y_frame(width, height, left, top, pw, ph, y0, y1):
+    """The opening of a plot with a log y axis from 10^y0 to 10^y1: its SVG parts and the y mapping."""
+    def py(y):
+        return top + ph - (math.log10(y) - y0) / (y1 - y0) * ph
+
+    out = [f'<svg class="plot" viewBox="0 0 {width} {height}" width="{width}" height="{height}" {_FONT}>',
+           f'<rect x="{left}" y="{top}" width="{pw}" height="{ph}" fill="#fff" stroke="#999"/>']
+    for e in range(int(y0), int(y1) + 1):
+        y = py(10.0 ** e)
+        out.append(f'<line x1="{left}" y1="{y:.1f}" x2="{left + pw}" y2="{y:.1f}" stroke="#e4e4e4"/>'
+                   f'<text x="{left - 4}" y="{y + 4:.1f}" text-anchor="end">{_decade_label(e)}</text>')
+    return out, py
+
+
 def loglog_svg(series: list[dict], xlabel: str, ylabel: str, width: int = 440, height: int = 300) -> str:
     """Curves ``y(x)`` on log-log axes with decade grid lines.
 
@@ -58,19 +72,11 @@ def loglog_svg(series: list[dict], xlabel: str, ylabel: str, width: int = 440, h
     def px(x):
         return left + (math.log10(x) - x0) / (x1 - x0) * pw
 
-    def py(y):
-        return top + ph - (math.log10(y) - y0) / (y1 - y0) * ph
-
-    out = [f'<svg class="plot" viewBox="0 0 {width} {height}" width="{width}" height="{height}" {_FONT}>',
-           f'<rect x="{left}" y="{top}" width="{pw}" height="{ph}" fill="#fff" stroke="#999"/>']
+    out, py = _log_y_frame(width, height, left, top, pw, ph, y0, y1)
     for e in range(int(x0), int(x1) + 1):
         x = px(10.0 ** e)
         out.append(f'<line x1="{x:.1f}" y1="{top}" x2="{x:.1f}" y2="{top + ph}" stroke="#e4e4e4"/>'
                    f'<text x="{x:.1f}" y="{top + ph + 14}" text-anchor="middle">{_decade_label(e)}</text>')
-    for e in range(int(y0), int(y1) + 1):
-        y = py(10.0 ** e)
-        out.append(f'<line x1="{left}" y1="{y:.1f}" x2="{left + pw}" y2="{y:.1f}" stroke="#e4e4e4"/>'
-                   f'<text x="{left - 4}" y="{y + 4:.1f}" text-anchor="end">{_decade_label(e)}</text>')
     out.append(f'<text x="{left + pw / 2}" y="{height - 6}" text-anchor="middle">{escape(xlabel)}</text>'
                f'<text transform="translate(12 {top + ph / 2}) rotate(-90)" text-anchor="middle">{escape(ylabel)}</text>')
     for s in series:
@@ -129,15 +135,7 @@ def trend_svg(series: list[dict], runs: list[str], ylabel: str, width: int = 440
     def px(i):
         return left + i / n * pw
 
-    def py(y):
-        return top + ph - (math.log10(y) - y0) / (y1 - y0) * ph
-
-    out = [f'<svg class="plot" viewBox="0 0 {width} {height}" width="{width}" height="{height}" {_FONT}>',
-           f'<rect x="{left}" y="{top}" width="{pw}" height="{ph}" fill="#fff" stroke="#999"/>']
-    for e in range(int(y0), int(y1) + 1):
-        y = py(10.0 ** e)
-        out.append(f'<line x1="{left}" y1="{y:.1f}" x2="{left + pw}" y2="{y:.1f}" stroke="#e4e4e4"/>'
-                   f'<text x="{left - 4}" y="{y + 4:.1f}" text-anchor="end">{_decade_label(e)}</text>')
+    out, py = _log_y_frame(width, height, left, top, pw, ph, y0, y1)
     step = max(1, len(runs) // 6)
     for i in range(0, len(runs), step):
         anchor = "start" if i == 0 else "end" if i == len(runs) - 1 else "middle"

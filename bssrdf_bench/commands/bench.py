@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 
+from bssrdf_bench.options import add_scene_profile
 from reference.profile import parse_profile
 from suites.errors import InputError
 from suites.scene import load_scene
@@ -17,8 +18,7 @@ HELP = "measure probe-ray throughput, samples/s per strategy and the fast path's
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--scene", required=True, help="built-in scene name or TOML scene file")
-    parser.add_argument("--profile", default="gaussian:v=0.01", help="profile spec or TOML (default: %(default)s)")
+    add_scene_profile(parser)
     parser.add_argument("--spp", type=int, default=16,
                         help="samples per pixel of the timed renders (default: %(default)s)")
     parser.add_argument("--probe-spp", type=int, default=64,

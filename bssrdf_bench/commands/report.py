@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import sys
 
+from bssrdf_bench.options import add_store
+
 HELP = "write the HTML report of a run, optionally with the regressions against a baseline run"
-DEFAULT_STORE = "results/bssrdf.sqlite"
 EXIT_REGRESSION = 1
 
 
 def add_arguments(parser):
     parser.add_argument("run_id", metavar="RUN_ID", help="the run to report, or 'latest' (newest run, see --suite)")
     parser.add_argument("--out", required=True, help="directory of the site (replaced as a whole)")
-    parser.add_argument("--store", default=DEFAULT_STORE, help=f"SQLite results store (default {DEFAULT_STORE})")
+    add_store(parser)
     parser.add_argument("--suite", help="with RUN_ID 'latest': the newest run of this suite")
     parser.add_argument("--baseline", help="run to compare with: a run id, or 'previous' (the suite's run before this one)")
     parser.add_argument("--benchmarks", default=".benchmarks",

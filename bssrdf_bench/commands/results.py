@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import sys
 
+from bssrdf_bench.options import add_store
+
 HELP = "export the results of one run (one row per job, a column per metric)"
-DEFAULT_STORE = "results/bssrdf.sqlite"
 
 
 def add_arguments(parser):
     parser.add_argument("--run", required=True, metavar="ID", help="run id (see `bssrdf-bench runs`)")
-    parser.add_argument("--store", default=DEFAULT_STORE, help=f"SQLite results store (default {DEFAULT_STORE})")
+    add_store(parser)
     parser.add_argument("--csv", action="store_true", help="CSV on stdout instead of a table")
 
 

@@ -6,15 +6,15 @@ import json
 import sys
 from pathlib import Path
 
+from bssrdf_bench.options import add_store
 from suites.errors import InputError
 
 HELP = "run a suite (smoke, nightly, stability, perf, or a suite file) into the results store"
-DEFAULT_STORE = "results/bssrdf.sqlite"
 
 
 def add_arguments(parser):
     parser.add_argument("suite", metavar="SUITE", help="built-in suite name or suite TOML file")
-    parser.add_argument("--store", default=DEFAULT_STORE, help=f"SQLite results store (default {DEFAULT_STORE})")
+    add_store(parser)
     parser.add_argument("--resume", metavar="RUN_ID", help="complete an interrupted run: only its missing jobs run")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDR", help="run on the Dask scheduler at ADDR (tcp://host:8786)")

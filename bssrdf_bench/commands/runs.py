@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import pandas as pd
 
+from bssrdf_bench.options import add_store
+
 HELP = "list the runs in the results store"
-DEFAULT_STORE = "results/bssrdf.sqlite"
 COLUMNS = ("run_id", "suite", "status", "jobs", "failed", "started_at", "ended_at", "git_commit", "git_dirty",
            "mitsuba_variant")
 
 
 def add_arguments(parser):
-    parser.add_argument("--store", default=DEFAULT_STORE, help=f"SQLite results store (default {DEFAULT_STORE})")
+    add_store(parser)
     parser.add_argument("--suite", help="only runs of this suite")
 
 

@@ -33,7 +33,7 @@
     }
     return row._a;
   }
-  // scale by 2^exposure, clip, sRGB (reports.images.srgb_encode)
+  // scale by 2^exposure, clip, sRGB (reports.metrics.srgb_encode)
   function srgb(x) { x = x < 0 ? 0 : x > 1 ? 1 : x; return x <= 0.0031308 ? 12.92 * x : 1.055 * Math.pow(x, 1 / 2.4) - 0.055; }
   function lut(name, t, out, o) {
     const m = B.colourMaps[name], i = 3 * Math.max(0, Math.min(255, Math.round(t * 255)));
