@@ -14,9 +14,8 @@ import json
 import os
 from pathlib import Path
 
-import numpy as np
 
-from reference.exr import read_exr, write_exr
+from reference.exr import read_exr, split_channels, write_exr
 from reference.results import RenderResult
 from suites.errors import InputError
 
@@ -53,9 +52,8 @@ def load_cached(path: Path, key: str) -> RenderResult | None:
 
 
 def result_from_exr(channels: dict, meta: dict) -> RenderResult:
-    mean = np.stack([channels[c] for c in "RGB"], axis=-1).astype(np.float64)
-    var = np.stack([channels[f"var.{c}"] for c in "RGB"], axis=-1).astype(np.float64)
-    return RenderResult(mean=mean, var=var, mask=channels["mask"] > 0.5, spp=int(meta["spp"]),
+    mean, var, mask = split_channels(channels)
+    return RenderResult(mean=mean, var=var, mask=mask, spp=int(meta["spp"]),
                         seconds=float(meta.get("seconds", 0.0)), probe_rays=int(meta.get("camera_rays", 0)),
                         warnings=tuple(meta.get("warnings", ())), extra=dict(meta))
 

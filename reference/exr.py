@@ -48,3 +48,14 @@ def readable_exr(path: str | Path) -> bool:
     except InputError:
         return False
     return True
+
+
+def split_channels(channels: dict) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    """The inverse of `RenderResult.channels`: mean (H, W, 3), variance of the mean (H, W, 3) and
+    mask (H, W) bool, float64; each None when its channels are absent (an exact image has no variance)."""
+    def rgb(prefix):
+        names = [f"{prefix}{c}" for c in "RGB"]
+        return np.stack([channels[n].astype(np.float64) for n in names], axis=-1) \
+            if all(n in channels for n in names) else None
+
+    return rgb(""), rgb("var."), channels["mask"] > 0.5 if "mask" in channels else None

@@ -17,7 +17,7 @@ import numpy as np
 from PIL import Image
 from scipy import stats
 
-from reference.exr import read_exr
+from reference.exr import read_exr, split_channels
 from reports.metrics import RELMSE_EPSILON, t_testable
 
 RELATIVE_EPS = RELMSE_EPSILON  # the error map's eps is relMSE's (SPEC §6)
@@ -132,26 +132,17 @@ class JobImages:
     var_ref: np.ndarray | None = None  # a Monte Carlo ground truth's variance; None for an exact image
 
 
-def _rgb(channels: dict, prefix: str = "") -> np.ndarray | None:
-    names = [f"{prefix}{c}" for c in "RGB"]
-    if not all(n in channels for n in names):
-        return None
-    return np.stack([channels[n].astype(np.float64) for n in names], axis=-1)
-
-
 def load_job_images(store_dir, image_path, exact_path=None) -> JobImages:
     """Read a job's EXR (channels R, G, B, var.R, var.G, var.B, mask) and its exact/ground-truth EXR.
 
     Paths are relative to ``store_dir``. The mask is the render's mask and, with a
     reference, the reference's mask too.
     """
-    ch, _ = read_exr(Path(store_dir) / image_path)
-    mean, var = _rgb(ch), _rgb(ch, "var.")
-    mask = ch["mask"] > 0.5 if "mask" in ch else np.ones(mean.shape[:2], bool)
+    mean, var, mask = split_channels(read_exr(Path(store_dir) / image_path)[0])
+    mask = np.ones(mean.shape[:2], bool) if mask is None else mask
     ref = var_ref = None
     if exact_path:
-        ech, _ = read_exr(Path(store_dir) / exact_path)
-        ref, var_ref = _rgb(ech), _rgb(ech, "var.")
-        if "mask" in ech:
-            mask = mask & (ech["mask"] > 0.5)
+        ref, var_ref, ref_mask = split_channels(read_exr(Path(store_dir) / exact_path)[0])
+        if ref_mask is not None:
+            mask = mask & ref_mask
     return JobImages(mean=mean, var=var, mask=mask, ref=ref, var_ref=var_ref)

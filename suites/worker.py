@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from reference.exr import read_exr, readable_exr, write_exr
+from reference.exr import read_exr, readable_exr, split_channels, write_exr
 from reference.profile import parse_profile
 from reference.strategy import Strategy
 from reports.metrics import job_metrics
@@ -72,12 +72,7 @@ def render_job(job: Job, threads: int | None = None):
 
 def read_reference(path: str | Path) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """A cached reference EXR: mean (H, W, 3), variance (or None for an exact image), mask (H, W)."""
-    channels, _ = read_exr(path)
-    mean = np.stack([channels[c] for c in "RGB"], axis=-1).astype(np.float64)
-    var = None
-    if "var.R" in channels:
-        var = np.stack([channels[f"var.{c}"] for c in "RGB"], axis=-1).astype(np.float64)
-    return mean, var, channels["mask"] > 0.5
+    return split_channels(read_exr(path)[0])
 
 
 def run_reference(ref: Reference, path: str) -> dict:
