@@ -15,7 +15,7 @@ import pkgutil
 import sys
 
 from bssrdf_bench import commands
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 EXIT_BAD_INPUT = 2
 

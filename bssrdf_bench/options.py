@@ -7,7 +7,7 @@ import argparse
 import numpy as np
 
 from reference.strategy import AXIS_PMFS, HIT_MODES, LOBE_MODES, PEERS, UNIFORM_DISK, Strategy
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 
 DEFAULT_STORE = "results/bssrdf.sqlite"

@@ -2,7 +2,7 @@
 
 The key is the SHA-256 of everything that decides the image (scene digest,
 medium spec, spp, seed, variant, versions, depth); the file is
-``<cache_dir>/<key>.exr``. Files are written atomically (`reference.exr`), so a
+``<cache_dir>/<key>.exr``. Files are written atomically (`bssrdf_api.exr`), so a
 render interrupted by Ctrl-C leaves nothing behind; a file that cannot be read
 is treated as missing and rendered again.
 """
@@ -15,9 +15,9 @@ import os
 from pathlib import Path
 
 
-from reference.exr import read_exr, split_channels, write_exr
-from reference.results import RenderResult
-from suites.errors import InputError
+from bssrdf_api.exr import read_exr, split_channels, write_exr
+from bssrdf_api.results import RenderResult
+from bssrdf_api.errors import InputError
 
 CACHE_ENV = "BSSRDF_BENCH_CACHE_DIR"
 DEFAULT_CACHE_DIR = Path("results/cache/ground_truth")

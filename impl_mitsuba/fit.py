@@ -26,10 +26,10 @@ from scipy.optimize import nnls
 from impl_mitsuba.esf import esf_basis
 from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.halfspace import transport_length
-from reference.camera import orthographic_rays
+from bssrdf_api.camera import orthographic_rays
 from reference.lobes import GAUSSIAN_RM_FACTOR
-from suites.errors import InputError
-from suites.scene import load_scene, parse_scene
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import load_scene, parse_scene
 
 VIEW_LENGTHS = 6.0      # the fit view spans +- 6 transport lengths about the edge (at least the plane's own view)
 LADDER_RATIO = 2.0      # successive variances
@@ -131,9 +131,9 @@ def fit_medium(medium, spp, seed, cache_dir="default", columns=256, rows=4, roul
     Returns
     -------
     fit : ProfileFit
-    scene : suites.scene.Scene
+    scene : bssrdf_api.scene.Scene
         The plane with the fit's view (`fit_scene`).
-    result : reference.results.RenderResult
+    result : bssrdf_api.results.RenderResult
         The ground truth it was fitted to.
     """
     if columns < 8 or rows < 1:

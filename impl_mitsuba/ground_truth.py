@@ -1,6 +1,6 @@
 """Ground truth: Mitsuba 3's volumetric path tracer in the scene's geometry.
 
-One camera ray per pixel centre, exactly the rays of `reference.camera`
+One camera ray per pixel centre, exactly the rays of `bssrdf_api.camera`
 (so the image matches every other implementation pixel for pixel), traced by
 ``volpath`` through `Integrator.sample` in passes of at most `LANES` samples.
 Per pixel, the sums of the samples and of their squares give the mean and the
@@ -24,10 +24,10 @@ from impl_mitsuba import cache
 from impl_mitsuba.halfspace import halfspace_box
 from impl_mitsuba.scene_dict import build_scene_dict, rr_depth
 from impl_mitsuba.variant import choose_variant
-from reference.camera import orthographic_rays
-from reference.results import RenderResult
-from suites.errors import InputError
-from suites.scene import HalfSpace
+from bssrdf_api.camera import orthographic_rays
+from bssrdf_api.results import RenderResult
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import HalfSpace
 
 # Bump when a change makes earlier cached files mean something else.
 FORMAT = 2
@@ -70,7 +70,7 @@ def render_ground_truth(scene, medium, spp, seed, progress=False, cache_dir="def
 
     Parameters
     ----------
-    scene : suites.scene.Scene
+    scene : bssrdf_api.scene.Scene
     medium : impl_mitsuba.medium.Medium
     spp : int
         Samples per pixel, >= 2.

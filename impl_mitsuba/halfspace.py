@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from reference.camera import camera_frame
-from suites.errors import InputError
+from bssrdf_api.camera import camera_frame
+from bssrdf_api.errors import InputError
 
 MARGIN_LENGTHS = 6.0
 MAX_LENGTH_MFP = 100.0
@@ -61,7 +61,7 @@ def halfspace_box(scene, medium, margin_scale: float = 1.0) -> tuple[np.ndarray,
 
     Parameters
     ----------
-    scene : suites.scene.Scene
+    scene : bssrdf_api.scene.Scene
         A scene whose object is a `HalfSpace`.
     medium : impl_mitsuba.medium.Medium
     margin_scale : float

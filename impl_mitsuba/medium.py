@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 KEYS = ("sigma_t", "albedo", "g", "boundary")
 

@@ -8,7 +8,7 @@
 - each occluder is a black ``diffuse`` ``rectangle``;
 - the ``orthographic`` sensor covers the camera's view: Mitsuba's ``look_at``
   puts camera +x on the left and the film's column 0 there, so columns grow
-  along ``view x up`` and row 0 is at the top, as in `reference.camera`
+  along ``view x up`` and row 0 is at the top, as in `bssrdf_api.camera`
   (tests/test_mitsuba_scene.py renders a marker to check it);
 - ``volpath`` with ``max_depth`` -1 (unbounded; 2 is single scattering) and
   Russian roulette only where it keeps the variance finite (`rr_depth`).
@@ -21,8 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from impl_mitsuba.halfspace import halfspace_box
-from suites.errors import InputError
-from suites.scene import Box, Sphere
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import Box, Sphere
 
 
 def _transform(matrix: np.ndarray):
@@ -128,7 +128,7 @@ def build_scene_dict(scene, medium, max_depth: int = -1, margin_scale: float = 1
 
     Parameters
     ----------
-    scene : suites.scene.Scene
+    scene : bssrdf_api.scene.Scene
     medium : impl_mitsuba.medium.Medium
     max_depth : int
         ``volpath`` path depth; -1 unbounded, 2 single scattering.

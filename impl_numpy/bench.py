@@ -31,9 +31,9 @@ from impl_numpy.primary import shading_points
 from impl_numpy.probes import sample_probes, shading_frames
 from impl_numpy.render import render
 from reference.profile import parse_profile
-from reference.rng import rng_for
+from bssrdf_api.rng import rng_for
 from reference.strategy import AXIS_PMFS, HIT_MODES, LOBE_MODES, Strategy
-from suites.scene import Box, Sphere
+from bssrdf_api.scene import Box, Sphere
 
 DEFAULT = Strategy("mis-uniform", "mis", "all")
 MITSUBA_TIMEOUT_S = 300

@@ -18,7 +18,7 @@ import numpy as np
 from impl_numpy.embree_scene import RayScene, build_ray_scene
 from impl_numpy.tessellation import Mesh, object_mesh, rectangle_mesh
 from reference.lobes import BurleyLobe
-from suites.scene import Box, HalfSpace, Sphere
+from bssrdf_api.scene import Box, HalfSpace, Sphere
 
 CACHE_SIZE = 4
 BURLEY_CHORD_WARNING = 1e-4  # chord error / Burley d above which the result carries a warning

@@ -23,7 +23,7 @@ from concurrent.futures import ThreadPoolExecutor
 from impl_numpy.embree_scene import RayScene, build_ray_scene
 from impl_numpy.multi_hit import probe_hits
 from impl_numpy.tessellation import Mesh
-from suites.scene import Box, Sphere
+from bssrdf_api.scene import Box, Sphere
 
 
 def _scene(mi, vertices: np.ndarray, faces: np.ndarray):

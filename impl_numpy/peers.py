@@ -19,7 +19,7 @@ import numpy as np
 from impl_numpy import peer_appleseed, peer_cycles, peer_pbrt
 from impl_numpy.irradiance import irradiance
 from impl_numpy.multi_hit import probe_hits
-from suites.scene import HalfSpace
+from bssrdf_api.scene import HalfSpace
 
 PEER_MODULES = {"pbrt-v3": peer_pbrt, "cycles-2.8": peer_cycles, "appleseed": peer_appleseed}
 

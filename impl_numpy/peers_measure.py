@@ -33,7 +33,7 @@ from impl_numpy.render import render
 from reference.exact import exact_image
 from reference.profile import parse_profile
 from reference.strategy import PEERS, Strategy
-from suites.scene import load_scene, parse_scene
+from bssrdf_api.scene import load_scene, parse_scene
 
 SCENES = ("plane", "sphere", "corner", "slab")
 PROFILES = ("gaussian:v=0.01", "skin")

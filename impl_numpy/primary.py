@@ -15,7 +15,7 @@ import numpy as np
 
 from impl_numpy.context import cached_context
 from impl_numpy.embree_scene import occluded, to_local
-from reference.camera import orthographic_rays
+from bssrdf_api.camera import orthographic_rays
 from reference.render import primary_hits
 
 

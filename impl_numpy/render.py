@@ -21,10 +21,10 @@ from impl_numpy.estimator import sample_values
 from impl_numpy.moments import Moments
 from impl_numpy.primary import shading_points
 from impl_numpy.probes import shading_frames
-from reference.results import PointEstimate, RenderResult
-from reference.rng import rng_for
+from bssrdf_api.results import PointEstimate, RenderResult
+from bssrdf_api.rng import rng_for
 from reference.surface import surface_normal
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 TILE = 16
 CHUNK = 1 << 15  # samples per estimator batch (bounds the temporaries to tens of MB)

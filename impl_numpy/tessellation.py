@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from suites.errors import InputError
-from suites.scene import Box, HalfSpace, Sphere
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import Box, HalfSpace, Sphere
 
 # Chord error bound: relative to the sphere radius (curvature: the facets'
 # area and normal deviate by O(eps / R)) and to the smallest lobe radius (a

@@ -24,10 +24,10 @@ from impl_numpy.probes import shading_frames
 from impl_numpy.tessellation import chord_tolerance, geodesic_sphere_mesh, sphere_mesh
 from reference.exact import exact_value
 from reference.profile import parse_profile
-from reference.rng import rng_for
+from bssrdf_api.rng import rng_for
 from reference.strategy import Strategy
 from reference.surface import surface_normal
-from suites.scene import load_scene
+from bssrdf_api.scene import load_scene
 
 CHUNK = 1 << 16
 

@@ -22,7 +22,7 @@ from reference.lighting import irradiance
 from reference.profile import Profile
 from reference.shapes import line_crossings
 from reference.strategy import Strategy
-from suites.scene import Scene
+from bssrdf_api.scene import Scene
 
 # The disk of axis a is spanned by the other two axes, in this order.
 _DISK_AXES = ((1, 2), (2, 0), (0, 1))

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from reference.shapes import rectangle_hit
-from suites.scene import Scene
+from bssrdf_api.scene import Scene
 
 
 def irradiance(scene: Scene, points, normals) -> np.ndarray:

@@ -24,7 +24,7 @@ from reference.frame import cycles_basis, orthonormal_basis
 from reference.lighting import irradiance
 from reference.lobes import BurleyLobe, GaussianLobe
 from reference.profile import Profile
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 # All three split the axes 1/2 (N), 1/4 (T), 1/4 (B).
 PEER_AXIS_PMF = np.array([0.5, 0.25, 0.25])

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from reference.lobes import BurleyLobe, CubicLobe, GaussianLobe
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 CHANNELS = 3
 

@@ -14,15 +14,15 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from reference.camera import orthographic_rays
+from bssrdf_api.camera import orthographic_rays
 from reference.estimator import sample_contributions
 from reference.profile import Profile
-from reference.results import PointEstimate, RenderResult
-from reference.rng import rng_for
+from bssrdf_api.results import PointEstimate, RenderResult
+from bssrdf_api.rng import rng_for
 from reference.shapes import line_crossings
 from reference.strategy import Strategy
 from reference.surface import surface_normal
-from suites.scene import Scene
+from bssrdf_api.scene import Scene
 
 TILE = 16
 

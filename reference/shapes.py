@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from suites.scene import Box, HalfSpace, Rectangle, Sphere
+from bssrdf_api.scene import Box, HalfSpace, Rectangle, Sphere
 
 
 def line_crossings(obj, origins, directions):

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 # Probability of probing along N, T, B.
 AXIS_PMFS = {

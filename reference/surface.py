@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from suites.errors import InputError
-from suites.scene import Box, HalfSpace, Sphere
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import Box, HalfSpace, Sphere
 
 SURFACE_TOLERANCE = 1e-6  # relative to the object's size (issue 2)
 

@@ -17,7 +17,7 @@ import numpy as np
 from PIL import Image
 from scipy import stats
 
-from reference.exr import read_exr, split_channels
+from bssrdf_api.exr import read_exr, split_channels
 from reports.metrics import RELMSE_EPSILON, t_testable
 
 RELATIVE_EPS = RELMSE_EPSILON  # the error map's eps is relMSE's (SPEC §6)

@@ -253,7 +253,7 @@ def job_metrics(result, reference_mean: np.ndarray | None, mask: np.ndarray,
 
     Parameters
     ----------
-    result : reference.results.RenderResult
+    result : bssrdf_api.results.RenderResult
         The job's image.
     reference_mean : (H, W, 3) array or None
         The exact image or a ground truth; None gives NaN for the comparisons

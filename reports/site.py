@@ -29,7 +29,7 @@ from reports.html.speed import speed_section
 from reports.html.tables import json_summary, metrics_table, peers_table, stability_table, summary_table
 from reports.images import colour_bar_png, load_job_images
 from reports.regression import Comparison, benchmark_changes, compare_results, sidak
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 from suites.store import Store
 
 STATIC = Path(__file__).with_name("static")

@@ -13,7 +13,7 @@ import os
 import signal
 from concurrent.futures.process import BrokenProcessPool
 
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 
 def cpu_count() -> int:

@@ -3,7 +3,7 @@
 The key is the job's identity written out (``impl=embree|scene=plane|...``);
 it names the job in the store, in exports and in resumed runs. The seed an
 implementation receives is drawn from ``SeedSequence(seed, spawn_key=hash(key))``
-(`reference.rng`), so a job gets the same random numbers on any executor,
+(`bssrdf_api.rng`), so a job gets the same random numbers on any executor,
 any worker, in any order.
 """
 
@@ -17,11 +17,9 @@ from pathlib import Path
 from dataclasses import dataclass, field
 from importlib import metadata
 
-from reference.rng import rng_for
-from suites.scene import Scene, load_scene, parse_scene
+from bssrdf_api.rng import rng_for
+from bssrdf_api.scene import Scene, load_scene, parse_scene
 
-BSSRDF_IMPLS = ("reference", "embree")
-GROUND_TRUTH_IMPLS = ("mitsuba",)
 SEED_BOUND = 2**31  # derived seeds fit a signed 32-bit int (Mitsuba takes uint32)
 
 
@@ -59,8 +57,8 @@ def _code_version() -> str:
 class Job:
     """One cell of a suite's grid: an implementation rendering one scene at one spp and seed.
 
-    BSSRDF implementations (`BSSRDF_IMPLS`) take a profile and a strategy;
-    the ground truth (`GROUND_TRUTH_IMPLS`) takes a medium. ``compare`` says
+    BSSRDF implementations (`bssrdf_api.registry`) take a profile and a strategy;
+    the ground truth (`bssrdf_api.registry.GROUND_TRUTH`) takes a medium. ``compare`` says
     what the metrics compare against: ``exact``, ``ground-truth`` (a cached
     render at ``reference_spp``) or ``none``. The ``*_src`` fields say where
     a name that is a file is loaded from; they are not part of the identity.

@@ -30,10 +30,11 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from reference.exr import readable_exr
-from suites.errors import InputError
+from bssrdf_api.exr import readable_exr
+from bssrdf_api.errors import InputError
 from suites.executors import cpu_count
-from suites.jobs import GROUND_TRUTH_IMPLS, Job, Reference
+from bssrdf_api.registry import GROUND_TRUTH
+from suites.jobs import Job, Reference
 from suites.store import Store
 from suites.suite import Suite
 from suites.worker import describe_error, failed_outcome, reference_content, run_job, run_reference
@@ -76,7 +77,7 @@ def provenance(suite: Suite) -> dict:
     machine = {"node": platform.node(), "platform": platform.platform(), "machine": platform.machine(),
                "processor": platform.processor(), "cpus": cpu_count()}
     variant, reason = None, "the suite has no mitsuba jobs"
-    if any(job.impl in GROUND_TRUTH_IMPLS for job in suite.jobs):
+    if any(job.impl in GROUND_TRUTH for job in suite.jobs):
         try:
             from impl_mitsuba.variant import choose_variant
             variant, reason = choose_variant()
@@ -97,7 +98,7 @@ def _git(root: Path, *args) -> str | None:
 def _cost(job: Job) -> int:
     """Rough relative cost, to start the longest jobs first (better load balance at the end)."""
     w, h = job.resolution or (64, 64)
-    return job.spp * w * h * (4 if job.impl in GROUND_TRUTH_IMPLS else 1)
+    return job.spp * w * h * (4 if job.impl in GROUND_TRUTH else 1)
 
 
 def run_suite(suite: Suite, store: Store, pool, resume: str | None = None, progress: bool = True) -> RunSummary:

@@ -22,7 +22,7 @@ from pathlib import Path
 import pandas as pd
 
 from reports.metrics import METRIC_NAMES
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 APPLICATION_ID = 0x42535344  # "BSSD": marks an SQLite file as a bssrdf-bench store
 BUSY_TIMEOUT_MS = 60_000

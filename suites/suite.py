@@ -40,9 +40,10 @@ from pathlib import Path
 
 from reference.profile import parse_profile
 from reference.strategy import Strategy
-from suites.errors import InputError
-from suites.jobs import BSSRDF_IMPLS, GROUND_TRUTH_IMPLS, Job
-from suites.scene import BUILTIN_SCENES, load_scene
+from bssrdf_api.errors import InputError
+from bssrdf_api.registry import GROUND_TRUTH, implementation_names
+from suites.jobs import Job
+from bssrdf_api.scene import BUILTIN_SCENES, load_scene
 
 BUILTIN_SUITES = ("smoke", "nightly", "stability", "perf")
 MAX_RESOLUTION = 8192
@@ -127,11 +128,11 @@ def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job
         f.string(g, "name", at)
     impls = f.str_list(g, "implementations", at)
     for j, impl in enumerate(impls):
-        if impl not in BSSRDF_IMPLS + GROUND_TRUTH_IMPLS:
-            known = ", ".join(BSSRDF_IMPLS + GROUND_TRUTH_IMPLS)
+        if impl not in implementation_names() + GROUND_TRUTH:
+            known = ", ".join(implementation_names() + GROUND_TRUTH)
             raise f.error(f"{at}implementations[{j}]", f"must be one of {known}, got {impl!r}")
-    ground_truth = impls[0] in GROUND_TRUTH_IMPLS
-    if any((impl in GROUND_TRUTH_IMPLS) != ground_truth for impl in impls):
+    ground_truth = impls[0] in GROUND_TRUTH
+    if any((impl in GROUND_TRUTH) != ground_truth for impl in impls):
         raise f.error(f"{at}implementations", "mixes BSSRDF implementations with mitsuba: use two groups")
     scenes = [f.scene(s, f"{at}scenes[{j}]") for j, s in enumerate(f.str_list(g, "scenes", at))]
     seeds = f.int_list(g, "seeds", at, minimum=0) if "seeds" in g else seeds

@@ -17,12 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from reference.exr import read_exr, readable_exr, split_channels, write_exr
+from bssrdf_api.registry import GROUND_TRUTH, implementation
+from bssrdf_api.exr import read_exr, readable_exr, split_channels, write_exr
 from reference.profile import parse_profile
 from reference.strategy import Strategy
 from reports.metrics import job_metrics
 from suites.jobs import Job, Reference, with_resolution
-from suites.scene import load_scene
+from bssrdf_api.scene import load_scene
 
 
 def _now() -> str:
@@ -55,19 +56,16 @@ def reference_content(ref: Reference) -> str:
 
 
 def render_job(job: Job, threads: int | None = None):
-    """Run the job's implementation: a `reference.results.RenderResult`."""
+    """Run the job's implementation: a `bssrdf_api.results.RenderResult`."""
     scene = job.load_scene()
-    if job.impl == "mitsuba":
+    if job.impl in GROUND_TRUTH:
         from impl_mitsuba.ground_truth import render_ground_truth
         return render_ground_truth(scene, _medium(job.medium_src or job.medium), job.spp, job.derived_seed,
                                    cache_dir=None)  # a job renders: its time is measured
     profile = parse_profile(job.profile_src or job.profile)
     strategy = Strategy.parse(job.strategy)
-    if job.impl == "embree":
-        from impl_numpy.render import render
-        return render(scene, profile, strategy, job.spp, job.derived_seed, threads=threads)
-    from reference.render import render
-    return render(scene, profile, strategy, job.spp, job.derived_seed)
+    impl = implementation(job.impl, field="implementations")
+    return impl.render(scene, profile, strategy, job.spp, job.derived_seed, threads=threads)
 
 
 def read_reference(path: str | Path) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:

@@ -20,7 +20,7 @@ from impl_numpy.render import estimate_point
 from reference.exact import exact_value
 from reference.profile import parse_profile
 from reference.strategy import Strategy
-from suites.scene import load_scene
+from bssrdf_api.scene import load_scene
 
 ALPHA = 1e-3
 SPP = 1 << 17

@@ -16,7 +16,7 @@ import pytest
 from impl_numpy.embree_scene import build_ray_scene
 from impl_numpy.multi_hit import probe_hits
 from impl_numpy.tessellation import box_mesh, geodesic_sphere_mesh, sphere_mesh
-from suites.scene import Sphere
+from bssrdf_api.scene import Sphere
 
 CENTRE = np.array([0.3, -0.2, 0.1])
 

@@ -27,8 +27,8 @@ from reference.exact import exact_value
 from reference.profile import parse_profile
 from reference.render import estimate_point as reference_point
 from reference.strategy import PEERS, Strategy
-from suites.errors import InputError
-from suites.scene import load_scene, parse_scene
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import load_scene, parse_scene
 from tests.chi2 import sidak
 
 SAMPLES = 100_000

@@ -31,7 +31,7 @@ from impl_numpy.render import render as embree_render
 from reference.profile import parse_profile
 from reference.render import render as reference_render
 from reference.strategy import Strategy
-from suites.scene import load_scene, parse_scene
+from bssrdf_api.scene import load_scene, parse_scene
 
 ALPHA = 1e-3
 SPP = 1024

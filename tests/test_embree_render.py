@@ -8,11 +8,11 @@ import numpy as np
 from scipy import stats
 
 from impl_numpy.render import estimate_point, render
-from reference.exr import read_exr
+from bssrdf_api.exr import read_exr
 from reference.profile import parse_profile
 from reference.render import primary_hits
 from reference.strategy import Strategy
-from suites.scene import load_scene, parse_scene
+from bssrdf_api.scene import load_scene, parse_scene
 from bssrdf_bench.cli import main
 from tests.cli import bench
 

@@ -11,7 +11,7 @@ from impl_numpy.tessellation import (CHORD_TOLERANCE_RADIUS, CHORD_TOLERANCE_RM,
 from impl_numpy.tessellation_bias import measure
 from reference.profile import parse_profile
 from reference.strategy import Strategy
-from suites.scene import Sphere, load_scene
+from bssrdf_api.scene import Sphere, load_scene
 
 
 def _max_gap_sampled(mesh, sphere, samples=200_000, seed=1):
@@ -65,7 +65,7 @@ def test_a_kernel_finer_than_the_finest_sphere_mesh_is_refused():
     embree implementation refuses with the limit in the message instead of returning the
     facets' answer (at v = 1e-14 the estimate was silently 0 before this check)."""
     from impl_numpy.render import estimate_point
-    from suites.errors import InputError
+    from bssrdf_api.errors import InputError
 
     with pytest.raises(InputError, match="chord error"):
         estimate_point(load_scene("sphere"), parse_profile("gaussian:v=1e-10"), Strategy(), (0.6, 0.0, 0.8), 64, 0)

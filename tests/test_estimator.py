@@ -20,7 +20,7 @@ from reference.exact import exact_value
 from reference.profile import parse_profile
 from reference.render import estimate_point
 from reference.strategy import AXIS_PMFS, HIT_MODES, LOBE_MODES, Strategy
-from suites.scene import load_scene
+from bssrdf_api.scene import load_scene
 from tests.chi2 import sidak
 
 SAMPLES = 40_000

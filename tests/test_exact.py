@@ -25,8 +25,8 @@ from reference.lighting import irradiance
 from reference.lobes import BurleyLobe
 from reference.profile import parse_profile
 from reference.render import primary_hits
-from suites.errors import InputError
-from suites.scene import load_scene, parse_scene
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import load_scene, parse_scene
 
 VALUE_RTOL = 1e-9   # the documented accuracy of exact_value
 IMAGE_RTOL = 1e-6   # the documented accuracy of exact_image

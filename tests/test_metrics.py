@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from reference.results import RenderResult
+from bssrdf_api.results import RenderResult
 from reports import metrics
 
 

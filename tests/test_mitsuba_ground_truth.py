@@ -14,8 +14,8 @@ from scipy import stats
 
 from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.medium import parse_medium
-from reference.exr import read_exr
-from suites.scene import parse_scene
+from bssrdf_api.exr import read_exr
+from bssrdf_api.scene import parse_scene
 from tests.scenes import sphere_toml
 
 BENCH = str(Path(sys.executable).with_name("bssrdf-bench"))
@@ -135,8 +135,8 @@ def test_high_albedo_samples_are_bounded():
     from impl_mitsuba.ground_truth import trace_jit
     from impl_mitsuba.scene_dict import build_scene_dict
     from impl_mitsuba.variant import choose_variant
-    from reference.camera import orthographic_rays
-    from suites.scene import load_scene
+    from bssrdf_api.camera import orthographic_rays
+    from bssrdf_api.scene import load_scene
 
     variant, _ = choose_variant()
     if variant.startswith("scalar"):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from impl_mitsuba.medium import parse_medium
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 BENCH = str(Path(sys.executable).with_name("bssrdf-bench"))
 

@@ -5,7 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from reference.exr import read_exr
+from bssrdf_api.exr import read_exr
 
 BENCH = str(Path(sys.executable).with_name("bssrdf-bench"))
 

@@ -9,8 +9,8 @@ from impl_mitsuba.ground_truth import render_ground_truth, render_passes
 from impl_mitsuba.medium import parse_medium
 from impl_mitsuba.scene_dict import build_scene_dict
 from impl_mitsuba.variant import choose_variant
-from reference.camera import orthographic_rays
-from suites.scene import load_scene, parse_scene
+from bssrdf_api.camera import orthographic_rays
+from bssrdf_api.scene import load_scene, parse_scene
 
 MARKER = np.array([0.5, 0.3, 0.0])
 

@@ -60,8 +60,8 @@ def test_scalar_fallback_renders_the_same_ground_truth(tmp_path):
 
     from impl_mitsuba.ground_truth import render_ground_truth
     from impl_mitsuba.medium import parse_medium
-    from reference.exr import read_exr
-    from suites.scene import parse_scene
+    from bssrdf_api.exr import read_exr
+    from bssrdf_api.scene import parse_scene
 
     scene_text = (
         'name = "tiny"\n[object]\nshape = "sphere"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\n'

@@ -13,7 +13,7 @@ from reports.images import bias_map
 from reports.site import write_site
 from suites.store import Store
 from tests.cli import bench
-from reference.exr import write_exr
+from bssrdf_api.exr import write_exr
 from tests.test_report_data import add_run, exact_image, render
 
 HOSTILE = '<img src=x onerror="alert(1)">'

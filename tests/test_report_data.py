@@ -5,7 +5,7 @@ with ``spp`` samples per pixel of ``exact · X``, ``X ~ Gamma(k, 1/k)`` (mean 1,
 variance ``1/k``: heavy-tailed for small ``k``, like BSSRDF probe estimates),
 one draw shared by the three channels (they share samples, as a renderer's
 do). The per-pixel mean and the variance of the mean go to EXR exactly as
-`reference.results.RenderResult` writes them, the metrics through
+`bssrdf_api.results.RenderResult` writes them, the metrics through
 `reports.metrics.job_metrics`, the rows through the real `suites.store.Store`.
 A strategy named ``normal/...`` is darkened by 30% on the right quarter of the
 object (the bias of axis ``normal`` at edges, SPEC §3). ``variance_factor``
@@ -18,8 +18,8 @@ import zlib
 
 import numpy as np
 
-from reference.exr import write_exr
-from reference.results import RenderResult
+from bssrdf_api.exr import write_exr
+from bssrdf_api.results import RenderResult
 from reports.metrics import job_metrics
 from suites.jobs import Job
 from suites.runner import image_path

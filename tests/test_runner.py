@@ -124,7 +124,7 @@ def test_a_failing_job_is_recorded_and_the_others_go_on(tmp_path):
     """A scene file that disappears after the suite was loaded: its jobs are recorded as failed,
     with the error, and every other job completes."""
     scene = tmp_path / "gone.toml"
-    scene.write_text((REPO / "suites" / "scenes" / "corner.toml").read_text())
+    scene.write_text((REPO / "bssrdf_api" / "scenes" / "corner.toml").read_text())
     suite = parse_suite({**TINY, "groups": [{**TINY["groups"][0], "scenes": ["gone.toml", "plane"],
                                               "implementations": ["reference"], "compare": "none"}]},
                         base=tmp_path)

@@ -18,7 +18,7 @@ from reference.lobes import BurleyLobe, CubicLobe, GaussianLobe
 from reference.profile import Profile, parse_profile
 from reference.render import estimate_point
 from reference.strategy import Strategy
-from suites.scene import load_scene, parse_scene
+from bssrdf_api.scene import load_scene, parse_scene
 from tests.chi2 import sidak
 
 SAMPLES = 20_000

@@ -7,7 +7,7 @@ import pytest
 
 from bssrdf_bench.cli import main
 from reports.metrics import METRIC_NAMES
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 from suites.store import Store
 
 PROVENANCE = {"git_commit": "abc", "git_dirty": 0, "versions": {"numpy": "2"}, "machine": {"cpus": 2},

@@ -3,8 +3,8 @@
 import pytest
 
 from bssrdf_bench.cli import main
-from suites.errors import InputError
-from suites.scene import BUILTIN_SCENES
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import BUILTIN_SCENES
 from suites.suite import BUILTIN_SUITES, load_suite, parse_suite
 
 GROUP = {"scenes": ["plane"], "implementations": ["reference"], "profiles": ["gaussian:v=0.01"],

@@ -17,7 +17,7 @@ from scipy import integrate
 from reference.estimator import disk_offsets
 from reference.lobes import BurleyLobe, CubicLobe, GaussianLobe
 from reference.profile import SKIN_VARIANCES
-from reference.rng import rng_for
+from bssrdf_api.rng import rng_for
 from tests.chi2 import binned_probabilities, chi2_pvalue, sidak
 
 LOBES = [GaussianLobe(v) for v in (1e-4, SKIN_VARIANCES[0], 1.0, 1e4)] + [CubicLobe(0.3), CubicLobe(5.0),

@@ -11,8 +11,8 @@ import json
 
 from bssrdf_bench.options import add_scene_profile
 from reference.profile import parse_profile
-from suites.errors import InputError
-from suites.scene import load_scene
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import load_scene
 
 HELP = "measure probe-ray throughput, samples/s per strategy and the fast path's speedups"
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import json
 
-from bssrdf_bench.implementations import implementation
+from bssrdf_api.registry import implementation
 from bssrdf_bench.options import add_sampling, add_scene_profile, add_strategy, point_from, spp_from, strategy_from
 from reference.profile import parse_profile
-from suites.scene import load_scene
+from bssrdf_api.scene import load_scene
 
 HELP = "estimate L(P) at a surface point with one implementation and strategy"
 

@@ -7,7 +7,7 @@ import json
 from bssrdf_bench.options import add_scene_profile, point_from
 from reference.profile import parse_profile
 from reference.surface import surface_normal
-from suites.scene import load_scene
+from bssrdf_api.scene import load_scene
 
 HELP = "exact L(P) at a surface point, by quadrature (relative error <= 1e-9)"
 

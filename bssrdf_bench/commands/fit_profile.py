@@ -10,7 +10,7 @@ from bssrdf_bench.commands.ground_truth import add_ground_truth_options, cache_d
 from impl_mitsuba.fit import fit_medium, profile_toml
 from impl_mitsuba.medium import parse_medium
 from reference.profile import parse_profile
-from suites.files import output_file, write_text_atomic
+from bssrdf_api.files import output_file, write_text_atomic
 
 HELP = "fit a sum-of-Gaussians profile to a medium's volpath edge-spread function (profile TOML)"
 

@@ -10,9 +10,9 @@ from impl_mitsuba.cache import default_cache_dir
 from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.medium import parse_medium
 from impl_mitsuba.scene_dict import ROULETTE_MODES
-from reference.exr import write_exr
-from suites.files import output_file
-from suites.scene import load_scene
+from bssrdf_api.exr import write_exr
+from bssrdf_api.files import output_file
+from bssrdf_api.scene import load_scene
 
 HELP = "render the Mitsuba 3 volpath ground truth of a scene filled with a medium (EXR)"
 

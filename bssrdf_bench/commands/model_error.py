@@ -19,14 +19,14 @@ from bssrdf_bench.commands.ground_truth import add_ground_truth_options, cache_d
 from impl_mitsuba.fit import fit_medium, profile_toml
 from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.medium import parse_medium
-from reference.exr import write_exr
+from bssrdf_api.exr import write_exr
 from reference.profile import parse_profile
-from reference.results import RenderResult
+from bssrdf_api.results import RenderResult
 from reference.strategy import Strategy
 from reports.metrics import RELMSE_EPSILON, relmse, ssim
-from suites.errors import InputError
-from suites.files import write_text_atomic
-from suites.scene import BUILTIN_SCENES, load_scene
+from bssrdf_api.errors import InputError
+from bssrdf_api.files import write_text_atomic
+from bssrdf_api.scene import BUILTIN_SCENES, load_scene
 
 HELP = "compare a profile fitted to a medium (fast implementation) with the medium's volpath ground truth"
 

@@ -10,13 +10,13 @@ from __future__ import annotations
 import sys
 from importlib.metadata import version
 
-from bssrdf_bench.implementations import implementation
+from bssrdf_api.registry import implementation
 from bssrdf_bench.options import add_sampling, add_scene_profile, add_strategy, spp_from, strategy_from
-from reference.exr import write_exr
+from bssrdf_api.exr import write_exr
 from reference.profile import parse_profile
-from suites.errors import InputError
-from suites.files import output_file
-from suites.scene import load_scene
+from bssrdf_api.errors import InputError
+from bssrdf_api.files import output_file
+from bssrdf_api.scene import load_scene
 
 HELP = "render the scene's camera view with one implementation and strategy into an OpenEXR file"
 

@@ -29,7 +29,7 @@ def add_arguments(parser):
 
 def run(args) -> int:
     from reports.site import resolve_run, write_site
-    from suites.errors import InputError
+    from bssrdf_api.errors import InputError
     from suites.store import Store
 
     if not 0 < args.alpha < 1:

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from bssrdf_bench.options import add_store
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 HELP = "run a suite (smoke, nightly, stability, perf, or a suite file) into the results store"
 

@@ -18,7 +18,7 @@ import numpy as np
 from reference.exact.value import IMAGE_RULE, VALUE_RULE, exact_image, exact_points, on_surface
 from reference.profile import parse_profile
 from reference.render import primary_hits
-from suites.scene import BUILTIN_SCENES, load_scene
+from bssrdf_api.scene import BUILTIN_SCENES, load_scene
 
 REFERENCE_RULE = (40, 60)
 PROFILES = ("gaussian:v=0.01", "skin", "cubic:R=0.3", "burley:d=0.02")

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from reference.exact.clip import clip_halfplane, counter_clockwise, signed_area, subtract_all, without_repeats
-from suites.scene import Box, HalfSpace, Rectangle
+from bssrdf_api.scene import Box, HalfSpace, Rectangle
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,8 +23,8 @@ from reference.frame import orthonormal_basis
 from reference.profile import Profile
 from reference.render import primary_hits
 from reference.surface import surface_normal
-from suites.errors import InputError
-from suites.scene import Box, HalfSpace, Scene, Sphere
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import Box, HalfSpace, Scene, Sphere
 
 # (Gauss-Legendre order, graded levels) per sub-interval; docs/exact.md has the measured errors.
 VALUE_RULE = (16, 28)

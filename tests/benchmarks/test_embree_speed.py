@@ -19,7 +19,7 @@ from impl_numpy.render import render
 from reference.profile import parse_profile
 from reference.render import render as reference_render
 from reference.strategy import Strategy
-from suites.scene import load_scene, parse_scene
+from bssrdf_api.scene import load_scene, parse_scene
 
 THREADS = os.cpu_count() or 1
 MAIN = ("mis-uniform/mis/all", "mis-pbrt/single/uniform-one", "normal/mis/reservoir-4", "uniform-disk")

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 BUILTIN_SCENES = ("plane", "sphere", "corner", "slab", "slab-thin", "slab-thick")
 
@@ -125,7 +125,7 @@ def load_scene(name_or_path: str | Path) -> Scene:
 
 def _read_scene_text(name: str) -> tuple[str, str]:
     if name in BUILTIN_SCENES:
-        return resources.files("suites").joinpath(f"scenes/{name}.toml").read_text(), name
+        return resources.files("bssrdf_api").joinpath(f"scenes/{name}.toml").read_text(), name
     path = Path(name)
     if not path.is_file():
         known = ", ".join(BUILTIN_SCENES)

@@ -10,7 +10,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from suites.errors import InputError
+from bssrdf_api.errors import InputError
 
 
 def output_file(path, field: str = "--out") -> Path:

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import OpenEXR
 
-from suites.errors import InputError
-from suites.files import atomic_write
+from bssrdf_api.errors import InputError
+from bssrdf_api.files import atomic_write
 
 METADATA_KEY = "bssrdf_bench"
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from suites.scene import OrthographicCamera
+from bssrdf_api.scene import OrthographicCamera
 
 
 def camera_frame(camera: OrthographicCamera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,16 @@
+"""The public layer of bssrdf-bench: the concepts every stage and every plug-in shares.
+
+It imports nothing else of the project. Its pieces:
+
+- `bssrdf_api.errors`   — `InputError(field, problem)`, the one error for bad input;
+- `bssrdf_api.scene`    — the scene model and its TOML schema (SPEC §5), the built-in scenes;
+- `bssrdf_api.camera`   — the orthographic camera's pixel-centre rays;
+- `bssrdf_api.rng`      — reproducible random streams from a job's identity;
+- `bssrdf_api.results`  — `PointEstimate` and `RenderResult`, what an implementation returns;
+- `bssrdf_api.exr`      — the OpenEXR layout of an image result;
+- `bssrdf_api.files`    — atomic writes of output files.
+
+`API_VERSION` is bumped on any change a plug-in could notice (docs/plugins.md).
+"""
+
+API_VERSION = "1.0"
