@@ -25,10 +25,14 @@ bench: $(STAMP)
 	$(PY) -m pytest -q tests/benchmarks --benchmark-only --benchmark-autosave --benchmark-save-data
 
 # The report runs even when jobs failed (it flags ok -> failed as a regression); the target fails if anything did.
+# Benchmarks are timed in CPU seconds (other processes' load barely moves them) and judged against the
+# sessions before (docs/report.md); the rates of that judgment are measured by `make bench`, not here.
+NIGHTLY_BENCH := --benchmark-only --benchmark-autosave --benchmark-save-data \
+	--benchmark-timer=tests.benchmarks.cpu_time.cpu_seconds --deselect tests/benchmarks/test_perf_rates.py
 nightly: $(STAMP)
 	status=0; \
 	$(BENCH) run nightly --store $(STORE) || status=1; \
-	$(PY) -m pytest -q tests/benchmarks --benchmark-only --benchmark-autosave --benchmark-save-data || status=1; \
+	$(PY) -m pytest -q tests/benchmarks $(NIGHTLY_BENCH) || status=1; \
 	$(BENCH) report latest --suite nightly --baseline previous --store $(STORE) --out results/report-nightly \
 		--fail-on-regression || status=1; \
 	exit $$status

@@ -8,9 +8,11 @@ It imports nothing else of the project. Its pieces:
 - `bssrdf_api.rng`      — reproducible random streams from a job's identity;
 - `bssrdf_api.results`  — `PointEstimate` and `RenderResult`, what an implementation returns;
 - `bssrdf_api.exr`      — the OpenEXR layout of an image result;
+- `bssrdf_api.batches`  — which samples form which batch (the bias test's replicas);
+- `bssrdf_api.tail`     — the largest samples relative to their pixel mean (the variance verdict);
 - `bssrdf_api.files`    — atomic writes of output files.
 
 `API_VERSION` is bumped on any change a plug-in could notice (docs/plugins.md).
 """
 
-API_VERSION = "1.0"
+API_VERSION = "1.1"  # 1.1: batch means, tail and min_denominator in RenderResult and the EXR

@@ -1,4 +1,22 @@
-"""OpenEXR files for images: float32 channels plus string metadata, written atomically."""
+"""OpenEXR files for images: float32 channels plus string metadata, written atomically.
+
+The layout of an image result (API 1.1), every channel H x W float32:
+
+- ``R G B``: the per-pixel mean; ``var.R var.G var.B``: its variance (sample
+  variance / spp); ``mask``: 1 where the camera sees the object;
+- ``cov.RG cov.RB cov.GB`` (optional): the covariance of the mean between
+  channel pairs (sample covariance / spp): one sample gives all three channels;
+- ``batch.<b>.R/G/B`` for ``b = 0 .. BATCHES-1`` (optional): the mean of the
+  pixel's samples that fall in batch ``b`` (rule and counts: bssrdf_api.batches),
+  0 where the batch holds none of them. The bias test's replicas.
+
+The header key ``bssrdf_bench`` holds JSON metadata: the job's identity and,
+optionally, ``tail`` (the image's largest samples, descending: bssrdf_api.tail),
+``max_sample_ratio`` (the largest sample over its pixel's mean) and
+``min_denominator`` (the smallest axis-MIS denominator reached).
+`split_channels`, `split_covariance`, `split_batches` and `split_tail`
+read them back; an image without them still reads (they give None).
+"""
 
 from __future__ import annotations
 
@@ -43,6 +61,8 @@ def read_exr(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
 
 def readable_exr(path: str | Path) -> bool:
     """Whether `path` holds an EXR that reads (a cache entry that is missing or damaged does not)."""
+    if not Path(path).is_file():  # a cache miss: OpenEXR would print an error of its own on stderr
+        return False
     try:
         read_exr(path)
     except InputError:
@@ -59,3 +79,28 @@ def split_channels(channels: dict) -> tuple[np.ndarray | None, np.ndarray | None
             if all(n in channels for n in names) else None
 
     return rgb(""), rgb("var."), channels["mask"] > 0.5 if "mask" in channels else None
+
+
+def split_covariance(channels: dict) -> np.ndarray | None:
+    """The covariance of the mean between channels RG, RB, GB (H, W, 3) float64, or None without it."""
+    names = ("cov.RG", "cov.RB", "cov.GB")
+    return np.stack([channels[n].astype(np.float64) for n in names], axis=-1) \
+        if all(n in channels for n in names) else None
+
+
+def split_batches(channels: dict) -> np.ndarray | None:
+    """The batch means (H, W, B, 3) float64 written by `RenderResult.channels`, or None without them."""
+    b = 0
+    planes = []
+    while all(f"batch.{b}.{c}" in channels for c in "RGB"):
+        planes.append(np.stack([channels[f"batch.{b}.{c}"].astype(np.float64) for c in "RGB"], axis=-1))
+        b += 1
+    return np.stack(planes, axis=2) if planes else None
+
+
+def split_tail(metadata: dict) -> dict:
+    """The `RenderResult` fields ``tail``, ``max_sample_ratio`` and ``min_denominator`` from an image's
+    metadata, each None when absent."""
+    tail = metadata.get("tail")
+    return {"tail": None if tail is None else np.asarray(tail, dtype=np.float64),
+            "max_sample_ratio": metadata.get("max_sample_ratio"), "min_denominator": metadata.get("min_denominator")}

@@ -112,6 +112,14 @@ class Scene:
         data["name"] = f"{data['name']}+{off}"
         return parse_scene(data, source=self.source)
 
+    def with_resolution(self, resolution: tuple[int, int] | None) -> "Scene":
+        """The same view at ``resolution = (width, height)`` pixels (None keeps the scene's own)."""
+        if resolution is None:
+            return self
+        data = json.loads(json.dumps(self.canonical))
+        data["camera"]["resolution"] = [int(r) for r in resolution]
+        return parse_scene(data, source=self.source)
+
 
 def load_scene(name_or_path: str | Path) -> Scene:
     """Load a built-in scene by name or a TOML scene file by path."""

@@ -15,6 +15,7 @@ import pkgutil
 import sys
 
 from bssrdf_bench import commands
+from bssrdf_api.contract import ContractError
 from bssrdf_api.errors import InputError
 
 EXIT_BAD_INPUT = 2
@@ -45,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args._run(args) or 0)
-    except InputError as exc:
+    except (InputError, ContractError) as exc:  # bad input, or a plug-in that broke its contract
         print(f"bssrdf-bench {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

@@ -1,7 +1,8 @@
 """Content-addressed store of ground-truth renders: one EXR per key.
 
 The key is the SHA-256 of everything that decides the image (scene digest,
-medium spec, spp, seed, variant, versions, depth); the file is
+medium spec, spp or the target precision and its cap, seed, variant,
+versions with the cache format, depth, roulette, margin, strip mode); the file is
 ``<cache_dir>/<key>.exr``. Files are written atomically (`bssrdf_api.exr`), so a
 render interrupted by Ctrl-C leaves nothing behind; a file that cannot be read
 is treated as missing and rendered again.

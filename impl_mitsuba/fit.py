@@ -2,8 +2,10 @@
 
 The plane scene (a half-space lit at normal incidence, shadowed over x < 0)
 rendered by volpath gives, per column at signed distance x from the shadow
-edge, the outgoing radiance; averaged over the rows (the scene does not change
-along y) it is the edge-spread function. The BSSRDF's value there is
+edge, the outgoing radiance: the edge-spread function. The scene does not
+change along y, so the ground truth renders it as one row of pixel centres
+(`impl_mitsuba.strip`) with ``rows x spp`` samples per pixel, the samples that
+``rows`` independent rows averaged together would have. The BSSRDF's value there is
 L(x) = sum_k w_k H_k(x) (SPEC §1, E = 1), and the ground-truth pixel is L/pi, so
 
     pi * ESF(x_j)  ~  sum_k w[k, c] H_k(x_j),    w >= 0
@@ -26,6 +28,7 @@ from scipy.optimize import nnls
 from impl_mitsuba.esf import esf_basis
 from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.halfspace import transport_length
+from impl_mitsuba.strip import marginal
 from bssrdf_api.camera import orthographic_rays
 from reference.lobes import GAUSSIAN_RM_FACTOR
 from bssrdf_api.errors import InputError
@@ -93,25 +96,28 @@ def fit_esf(x, data, sigma, variances) -> ProfileFit:
     return ProfileFit(np.asarray(variances, float), weights, x, data, sigma, basis @ weights)
 
 
-def fit_scene(medium, columns: int = 256, rows: int = 4):
-    """The plane scene with a view wide enough for `medium`'s edge-spread function."""
+def fit_scene(medium, columns: int = 256):
+    """The plane scene, one row of `columns` pixels, with a view wide enough for `medium`'s edge-spread function."""
     plane = load_scene("plane")
     data = json.loads(json.dumps(plane.canonical))
     length, _ = transport_length(medium)
     data["camera"]["width"] = max(plane.camera.width, 2.0 * VIEW_LENGTHS * length)
-    data["camera"]["resolution"] = [columns, rows]
+    data["camera"]["resolution"] = [columns, 1]
     data["name"] = "plane-fit"
     return parse_scene(data, source="plane (fit view)")
 
 
 def esf_from_render(scene, result) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Columns' signed distance from the shadow edge, pi * ESF and its floored standard error."""
+    """Columns' signed distance from the shadow edge, pi * ESF and its floored standard error.
+
+    The rows a render holds (its independent ones: `impl_mitsuba.strip.marginal`) are averaged.
+    """
     origins, _ = orthographic_rays(scene.camera)
     edge = max(float(np.max(r.corners[:, 0])) for r in scene.occluders)
     x = origins[0, :, 0] - edge
-    rows = result.mean.shape[0]
-    data = math.pi * result.mean.mean(axis=0)
-    sigma = math.pi * np.sqrt(result.var.sum(axis=0)) / rows
+    mean, var, _ = marginal(result)
+    data = math.pi * mean.mean(axis=0)
+    sigma = math.pi * np.sqrt(var.sum(axis=0)) / mean.shape[0]
     positive = sigma[sigma > 0]
     floor = np.quantile(positive, NOISE_FLOOR_QUANTILE) if positive.size else 1e-12
     return x, data, np.maximum(sigma, floor)
@@ -138,8 +144,9 @@ def fit_medium(medium, spp, seed, cache_dir="default", columns=256, rows=4, roul
     """
     if columns < 8 or rows < 1:
         raise InputError("--columns/--rows", f"need columns >= 8 and rows >= 1, got {columns}, {rows}")
-    scene = fit_scene(medium, columns, rows)
-    result = render_ground_truth(scene, medium, spp, seed, progress=progress, cache_dir=cache_dir, roulette=roulette)
+    scene = fit_scene(medium, columns)
+    result = render_ground_truth(scene, medium, spp * rows, seed, progress=progress, cache_dir=cache_dir,
+                                 roulette=roulette)
     x, data, sigma = esf_from_render(scene, result)
     return fit_esf(x, data, sigma, default_ladder(scene, medium)), scene, result
 

@@ -1,11 +1,11 @@
 """A SPEC §5 scene, filled with a medium, as a Mitsuba 3 scene dictionary.
 
-- the object (sphere; box as a ``cube``; half-space as a box, see
-  `impl_mitsuba.halfspace`) holds a ``homogeneous`` medium behind a ``null``
+- the object (analytic sphere; box as the watertight mesh of
+  `impl_mitsuba.box_mesh`; half-space as such a box, see `impl_mitsuba.halfspace`) holds a ``homogeneous`` medium behind a ``null``
   (index-matched) or ``dielectric`` boundary;
 - each directional light is a ``directional`` emitter (Mitsuba's ``direction``
   is the direction light travels: minus ours, which points towards the light);
-- each occluder is a black ``diffuse`` ``rectangle``;
+- each occluder is a black ``diffuse`` quad (`impl_mitsuba.box_mesh.quad_mesh`);
 - the ``orthographic`` sensor covers the camera's view: Mitsuba's ``look_at``
   puts camera +x on the left and the film's column 0 there, so columns grow
   along ``view x up`` and row 0 is at the top, as in `bssrdf_api.camera`
@@ -20,22 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from impl_mitsuba.box_mesh import box_mesh, quad_mesh
 from impl_mitsuba.halfspace import halfspace_box
 from bssrdf_api.errors import InputError
 from bssrdf_api.scene import Box, Sphere
-
-
-def _transform(matrix: np.ndarray):
-    import mitsuba as mi
-    return mi.ScalarTransform4f(matrix.tolist())
-
-
-def _affine(columns: list[np.ndarray], origin: np.ndarray) -> np.ndarray:
-    m = np.eye(4)
-    for i, c in enumerate(columns):
-        m[:3, i] = c
-    m[:3, 3] = origin
-    return m
 
 
 # Mitsuba's volpath plays Russian roulette with survival q = min(max throughput, 0.95)
@@ -82,28 +70,21 @@ def boundary_dict(medium) -> dict:
     return {"type": "dielectric", "int_ior": float(medium.ior), "ext_ior": 1.0}
 
 
-def object_dict(scene, medium, margin_scale: float = 1.0) -> dict:
-    """The translucent object: its shape, boundary BSDF and interior medium."""
+def object_dict(scene, medium, margin_scale: float = 1.0):
+    """The translucent object with its boundary BSDF and interior medium: a dictionary, or the box's mesh."""
     obj = scene.object
     if isinstance(obj, Sphere):
-        shape = {"type": "sphere", "center": obj.center.tolist(), "radius": float(obj.radius)}
-    else:
-        # a Box, or the HalfSpace's stand-in box
-        lo, hi = (obj.min, obj.max) if isinstance(obj, Box) else halfspace_box(scene, medium, margin_scale)[:2]
-        half = 0.5 * (hi - lo)
-        shape = {"type": "cube",
-                 "to_world": _transform(_affine([np.array([half[0], 0, 0]), np.array([0, half[1], 0]),
-                                                 np.array([0, 0, half[2]])], 0.5 * (lo + hi)))}
-    return {**shape, "bsdf": boundary_dict(medium), "interior": medium_dict(medium)}
+        return {"type": "sphere", "center": obj.center.tolist(), "radius": float(obj.radius),
+                "bsdf": boundary_dict(medium), "interior": medium_dict(medium)}
+    # a Box, or the HalfSpace's stand-in box: the watertight mesh of `impl_mitsuba.box_mesh`
+    lo, hi = (obj.min, obj.max) if isinstance(obj, Box) else halfspace_box(scene, medium, margin_scale)[:2]
+    return box_mesh(lo, hi, boundary_dict(medium), medium_dict(medium), name="object")
 
 
-def occluder_dict(rect) -> dict:
-    """A black diffuse rectangle through the four corners (Mitsuba's is [-1, 1]^2 at z = 0)."""
-    c = rect.corners
-    e1, e2 = 0.5 * (c[1] - c[0]), 0.5 * (c[3] - c[0])
-    n = np.cross(e1, e2)
-    return {"type": "rectangle", "to_world": _transform(_affine([e1, e2, n / np.linalg.norm(n)], c.mean(axis=0))),
-            "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}}}
+def occluder_dict(rect):
+    """A black diffuse quad through the four corners (`impl_mitsuba.box_mesh.quad_mesh`: no leaking diagonal)."""
+    return quad_mesh(rect.corners, {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}},
+                     name="occluder")
 
 
 def light_dict(light) -> dict:

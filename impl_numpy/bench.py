@@ -1,42 +1,40 @@
-"""Speed figures of the fast path (issue 3, item 5): one function per figure, all on one scene.
+"""Speed figures of the fast path (issues 3 and 15): one function per figure, all on one scene.
 
 - probe throughput: the multi-hit query on probe segments of the scene's
   image (mis-uniform/mis/all), Mrays/s counting every cast and re-cast;
-- the same segments and mesh through Mitsuba's LLVM `ray_intersect_preliminary`;
-- samples per second of a whole render, per strategy;
+- samples per second of a whole render, per strategy, and the CPU time per
+  sample spent outside Embree calls;
 - the share of a render's CPU time spent inside Embree calls (thread CPU
-  time: blind to other processes and to waits for the GIL);
+  time: blind to other processes and to waits for the GIL), and the samples
+  per second that its ray time alone would allow;
 - weight MIS / single lobe time on `skin`;
 - embree samples/s over the reference's on the same render.
 
-Times are the best of `repeats` runs (the least disturbed by other work).
+Mitsuba's figures on the same segments are the `bench` command's
+(`bssrdf_bench/mitsuba_rays.py`): this package does not import Mitsuba.
+Times are the best of `repeats` runs (the least disturbed by other work);
+every kernel is compiled (numba) by a warm-up render before any timing.
 """
 
 from __future__ import annotations
 
-import json
 import os
-import subprocess
-import sys
-import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import numpy as np
 
+from bssrdf_api.rng import rng_for
 from impl_numpy.embree_scene import intersect, to_local
 from impl_numpy.multi_hit import probe_hits
 from impl_numpy.primary import shading_points
 from impl_numpy.probes import sample_probes, shading_frames
 from impl_numpy.render import render
 from reference.profile import parse_profile
-from bssrdf_api.rng import rng_for
 from reference.strategy import AXIS_PMFS, HIT_MODES, LOBE_MODES, Strategy
-from bssrdf_api.scene import Box, Sphere
 
 DEFAULT = Strategy("mis-uniform", "mis", "all")
-MITSUBA_TIMEOUT_S = 300
+SINGLE = Strategy("mis-uniform", "single", "all")
 
 
 def all_strategies() -> list[Strategy]:
@@ -52,6 +50,13 @@ def _best(fn, repeats):
     return best, out
 
 
+def warm_up(scene, profiles, seed: int = 0, threads: int | None = None) -> None:
+    """One 1-spp render per strategy and profile: compiles (or loads from numba's cache) every kernel."""
+    for profile in profiles:
+        for strategy in all_strategies():
+            render(scene, profile, strategy, 1, seed, threads=threads)
+
+
 def probe_segments(scene, profile, spp: int, seed: int):
     """The Embree context and `spp` probe segments per seen pixel: (ctx, origins, directions, lengths)."""
     points, normals, mask, ctx = shading_points(scene, profile)
@@ -64,6 +69,7 @@ def probe_segments(scene, profile, spp: int, seed: int):
 def embree_throughput(ctx, origins, directions, lengths, threads: int, repeats: int = 3) -> dict:
     """Multi-hit casts per second through embreex, the batch spread over `threads`."""
     with ThreadPoolExecutor(threads) as pool:
+        probe_hits(ctx.object, origins[:1024], directions[:1024], lengths[:1024], pool)  # compiles the loop
         seconds, out = _best(lambda: probe_hits(ctx.object, origins, directions, lengths, pool), repeats)
     casts = out[3]
     o32, d32, t32 = to_local(ctx.object, origins), directions.astype(np.float32), lengths.astype(np.float32)
@@ -73,63 +79,44 @@ def embree_throughput(ctx, origins, directions, lengths, threads: int, repeats: 
             "query_rays": len(origins), "query_seconds": query, "query_mrays_per_s": len(origins) / query / 1e6}
 
 
-def mitsuba_throughput(ctx, origins, directions, lengths, threads: int = 1) -> tuple[float | None, str | None, dict]:
-    """Mitsuba LLVM's Mrays/s on the same mesh and segments, or None and why not."""
-    try:
-        from impl_mitsuba.variant import LIBLLVM_ENV, select_variant
-    except ImportError as exc:
-        return None, f"impl_mitsuba.variant unavailable ({exc})", {}
-    variant, reason, libllvm = select_variant(("llvm_ad_rgb",))
-    if variant != "llvm_ad_rgb":
-        return None, reason, {}
-    env = dict(os.environ)
-    if libllvm:
-        env[LIBLLVM_ENV] = libllvm
-    mesh = ctx.mesh
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "rays.npz"
-        solid, at = mesh.solid, ctx.object.origin
-        shape = ({"center": solid.center - at, "radius": solid.radius} if isinstance(solid, Sphere)
-                 else {"min": solid.min - at, "max": solid.max - at} if isinstance(solid, Box) else {})
-        np.savez(path, vertices=mesh.vertices - ctx.object.origin, faces=mesh.faces, normals=mesh.normals,
-                 chord_error=mesh.chord_error, origins=origins - ctx.object.origin, directions=directions,
-                 lengths=lengths, offset=ctx.object.offset, **shape)
-        try:
-            done = subprocess.run([sys.executable, "-m", "impl_numpy.mitsuba_rays", variant, str(path), str(threads)],
-                                  capture_output=True, text=True, env=env, timeout=MITSUBA_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            return None, f"Mitsuba multi-hit timed out after {MITSUBA_TIMEOUT_S} s", {}
-    if done.returncode != 0:
-        last = (done.stderr.strip().splitlines() or [f"exit {done.returncode}"])[-1]
-        return None, f"Mitsuba multi-hit failed: {last}", {}
-    out = json.loads(done.stdout.strip().splitlines()[-1])
-    out["query_mrays_per_s"] = out["query_rays"] / out["query_seconds"] / 1e6
-    out["embreex_over_mitsuba_interleaved"] = out["seconds"] / out["embreex_seconds_interleaved"]
-    return out["casts"] / out["seconds"] / 1e6, None, out
+def render_figures(result, cpu_seconds: float) -> dict:
+    """The per-sample figures of one render (`RenderResult`) that took `cpu_seconds` of process CPU time.
+
+    - ``ray_time_share``: CPU time inside Embree calls over the jobs' CPU time (both thread time);
+    - ``outside_embree_us_per_sample``: ``cpu_seconds (1 - ray_time_share) / samples``, in us;
+    - ``ray_only_bound_samples_per_s``: samples / (ray CPU seconds / threads), the rate if all but
+      the Embree calls cost nothing, every thread inside Embree.
+    """
+    samples = int(result.mask.sum()) * result.spp
+    ray, jobs, threads = result.extra["ray_cpu_seconds"], result.extra["job_cpu_seconds"], result.extra["threads"]
+    share = ray / jobs
+    return {"samples": samples, "seconds": result.seconds, "cpu_seconds": cpu_seconds,
+            "samples_per_s": samples / result.seconds, "ray_time_share": share,
+            "outside_embree_us_per_sample": cpu_seconds * (1.0 - share) / samples * 1e6,
+            "rays_per_sample": (result.probe_rays + result.extra["shadow_rays"]) / samples,
+            "ray_only_bound_samples_per_s": samples * threads / ray if ray > 0 else float("inf")}
 
 
 def render_speed(scene, profile, strategy, spp, seed, threads, repeats=2) -> dict:
-    """Samples/s of a whole render (best wall time of `repeats`), its CPU time and ray time share."""
-    best, cpu = None, np.inf
+    """`render_figures` of the render with the least process CPU time of `repeats`."""
+    best = None
     for _ in range(repeats):
         start = time.process_time()
         r = render(scene, profile, strategy, spp, seed, threads=threads)
-        cpu = min(cpu, time.process_time() - start)
-        if best is None or r.seconds < best.seconds:
-            best = r
-    samples = int(best.mask.sum()) * spp
-    return {"samples": samples, "seconds": best.seconds, "cpu_seconds": cpu, "samples_per_s": samples / best.seconds,
-            "ray_time_share": best.extra["ray_cpu_seconds"] / best.extra["job_cpu_seconds"]}
+        figures = render_figures(r, time.process_time() - start)
+        if best is None or figures["cpu_seconds"] < best["cpu_seconds"]:
+            best = figures
+    return best
 
 
-def weight_mis_ratio(scene, spp, seed, threads, repeats=5) -> tuple[float, dict]:
+def weight_mis_ratio(scene, spp, seed, threads, repeats=9) -> tuple[float, dict]:
     """CPU time per sample of weight MIS over single lobe on `skin`, the two renders interleaved.
 
     CPU time (all threads of this process) rather than wall time, and
     interleaving, keep other processes' load out of the ratio.
     """
     skin = parse_profile("skin")
-    strategies = {"mis": DEFAULT, "single": Strategy("mis-uniform", "single", "all")}
+    strategies = {"mis": DEFAULT, "single": SINGLE}
     runs = {k: [] for k in strategies}
     for _ in range(repeats):
         for k, s in strategies.items():
@@ -147,33 +134,29 @@ def reference_speed(scene, profile, strategy, spp, seed) -> dict:
     return {"samples": samples, "seconds": r.seconds, "samples_per_s": samples / r.seconds}
 
 
-def run_bench(scene, profile, spp=16, probe_spp=64, seed=0, threads=None, mitsuba=True) -> dict:
-    """Every figure of `bssrdf-bench bench`, with the details behind them."""
+def run_bench(scene, profile, spp=256, probe_spp=64, seed=0, threads=None, segments=None) -> dict:
+    """Every embree figure of `bssrdf-bench bench`, with the details behind them.
+
+    `segments` is `probe_segments`' output when the caller already made it (to time
+    another engine on the very same rays).
+    """
     threads = threads or os.cpu_count() or 1
-    ctx, o, d, length = probe_segments(scene, profile, probe_spp, seed)
+    warm_up(scene, [profile, parse_profile("skin")], seed, threads)
+    ctx, o, d, length = segments or probe_segments(scene, profile, probe_spp, seed)
     probe = embree_throughput(ctx, o, d, length, threads, repeats=5)
-    mitsuba_mrays, why, mitsuba_detail = mitsuba_throughput(ctx, o, d, length, threads) if mitsuba \
-        else (None, "skipped (--no-mitsuba)", {})
     speeds = {s.name: render_speed(scene, profile, s, spp, seed, threads) for s in all_strategies()}
-    mis_ratio, skin = weight_mis_ratio(scene, 4 * spp, seed, threads)  # longer renders: a steadier ratio
+    mis_ratio, skin = weight_mis_ratio(scene, spp, seed, threads)
     ref = reference_speed(scene, profile, DEFAULT, spp, seed)
-    # The reference vectorises a pixel's samples, so its cost per sample falls with spp:
-    # the speedup is also given at 1 sample per pixel, where its per-pixel overhead dominates.
-    ref_1 = reference_speed(scene, profile, DEFAULT, 1, seed)
-    fast_1 = render_speed(scene, profile, DEFAULT, 1, seed, threads)
+    main = speeds[DEFAULT.name]
     return {
         "probe_mrays_per_s": probe["mrays_per_s"],
-        "mitsuba_mrays_per_s": mitsuba_mrays,
-        **({"mitsuba_unavailable": why} if mitsuba_mrays is None else
-           {"probe_speedup_vs_mitsuba": mitsuba_detail["embreex_over_mitsuba_interleaved"]}),
         "samples_per_s": {name: s["samples_per_s"] for name, s in speeds.items()},
-        "ray_time_share": speeds[DEFAULT.name]["ray_time_share"],
+        "outside_embree_us_per_sample": {name: s["outside_embree_us_per_sample"] for name, s in speeds.items()},
+        "ray_time_share": main["ray_time_share"],
+        "ray_only_bound_samples_per_s": main["ray_only_bound_samples_per_s"],
         "weight_mis_time_ratio": mis_ratio,
-        "speedup_vs_reference": speeds[DEFAULT.name]["samples_per_s"] / ref["samples_per_s"],
+        "speedup_vs_reference": main["samples_per_s"] / ref["samples_per_s"],
         "details": {"scene": scene.name, "profile": profile.spec, "spp": spp, "probe_spp": probe_spp,
                     "threads": threads, "triangles": int(len(ctx.mesh.faces)), "probe": probe,
-                    "mitsuba": mitsuba_detail, "reference": ref, "reference_1spp": ref_1, "embree_1spp": fast_1,
-                    "speedup_vs_reference_1spp": fast_1["samples_per_s"] / ref_1["samples_per_s"],
-                    "skin_mis": skin["mis"], "skin_single": skin["single"],
-                    "renders": speeds},
+                    "reference": ref, "skin_mis": skin["mis"], "skin_single": skin["single"], "renders": speeds},
     }

@@ -8,13 +8,47 @@ Every lobe's disk density is its profile renormalised on the disk,
 ``pdf_disk_k(r) = c_k R_k(r)`` for r < Rm_k (SPEC §2 table), so one call of
 ``R_k`` on ``(d, r_N, r_T, r_B)`` gives both the lobe's share of R_c(d) and
 of p(x): weight MIS costs one profile evaluation per lobe, not four.
+
+Gaussian lobes (SPEC §2: R_k(x) = exp(-x^2 / 2 v_k) / (2 pi v_k)) are
+evaluated by compiled loops (numba) that skip a lobe wherever d >= Rm_k
+(weight MIS: the exponents of every lobe by one loop, numpy's vectorised exp,
+the sums by another); other lobes call their `reference.lobes` R on whole
+arrays.
 """
 
 from __future__ import annotations
 
+import math
+from functools import lru_cache
+
 import numpy as np
+from numba import njit
 
 from reference.lobes import GaussianLobe
+
+
+@njit(cache=True, nogil=True)
+def hit_geometry(frames, P, ray, x, n):
+    """`axis_geometry` of every hit, with the frame and shading point of its sample gathered in place.
+
+    `frames` (m, 3, 3) and `P` (m, 3) belong to the m samples, `ray` (h,) gives each hit's
+    sample; returns d (h,), r_a (h, 3) and |a . n| (h, 3) for a = N, T, B.
+    """
+    h = len(ray)
+    d, r, cos = np.empty(h), np.empty((h, 3)), np.empty((h, 3))
+    along = np.empty(3)
+    for i in range(h):
+        s = ray[i]
+        d2 = 0.0
+        for a in range(3):
+            along[a] = (frames[s, a, 0] * (x[i, 0] - P[s, 0]) + frames[s, a, 1] * (x[i, 1] - P[s, 1])
+                        + frames[s, a, 2] * (x[i, 2] - P[s, 2]))
+            d2 += along[a] * along[a]
+            cos[i, a] = abs(frames[s, a, 0] * n[i, 0] + frames[s, a, 1] * n[i, 1] + frames[s, a, 2] * n[i, 2])
+        for a in range(3):
+            r[i, a] = math.sqrt(max(d2 - along[a] * along[a], 0.0))
+        d[i] = math.sqrt(d2)
+    return d, r, cos
 
 
 def axis_geometry(frames: np.ndarray, offset: np.ndarray, n: np.ndarray):
@@ -22,11 +56,9 @@ def axis_geometry(frames: np.ndarray, offset: np.ndarray, n: np.ndarray):
 
     `frames` (h, 3, 3) holds the rows N, T, B; `offset` is x - P; `n` the normal at x.
     """
-    along = np.einsum("hij,hj->hi", frames, offset)
-    d2 = np.einsum("hi,hi->h", along, along)
-    r = np.sqrt(np.maximum(d2[:, None] - along * along, 0.0))
-    cos = np.abs(np.einsum("hij,hj->hi", frames, n))
-    return np.sqrt(d2), r, cos
+    h = len(offset)
+    return hit_geometry(np.ascontiguousarray(frames, dtype=np.float64), np.zeros((h, 3)), np.arange(h),
+                        np.ascontiguousarray(offset, dtype=np.float64), np.ascontiguousarray(n, dtype=np.float64))
 
 
 def disk_constant(lobe) -> float:
@@ -35,26 +67,78 @@ def disk_constant(lobe) -> float:
     return float(lobe.pdf_disk(x) / lobe.R(x))
 
 
+@lru_cache(maxsize=16)
+def _gaussians(profile):
+    """v_k, Rm_k, q_k c_k and w[k, c] of a profile of Gaussian lobes, or None if a lobe is not Gaussian
+    (profiles hash by identity: computed once per profile)."""
+    if not all(isinstance(lobe, GaussianLobe) for lobe in profile.lobes):
+        return None
+    return (np.array([lobe.v for lobe in profile.lobes]), profile.rm,
+            profile.lobe_pmf * np.array([disk_constant(lobe) for lobe in profile.lobes]),
+            np.ascontiguousarray(profile.weights, dtype=np.float64))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _live(i, k, d, rm, lobe_index):
+    """Lobe k counts at hit i: d < Rm_k, and k is the hit's lobe (when `lobe_index` is not empty)."""
+    return d[i] < rm[k] and (len(lobe_index) == 0 or lobe_index[i] == k)
+
+
+@njit(cache=True, nogil=True)
+def _gaussian_exponents(d, r, v, rm, lobe_index):
+    """-x^2 / 2 v_k at x = d, r_N, r_T, r_B, one row per live (hit, lobe) (`_live`; hit-major, lobe
+    order): (L, 4). Only those rows: numpy's exp is slow on the -inf that would mark the others."""
+    h, K = len(d), len(v)
+    out = np.empty((h * K if len(lobe_index) == 0 else h, 4))
+    row = 0
+    for i in range(h):
+        for k in range(K):
+            if _live(i, k, d, rm, lobe_index):
+                scale = -0.5 / v[k]
+                out[row, 0] = d[i] * d[i] * scale
+                for a in range(3):
+                    out[row, 1 + a] = r[i, a] * r[i, a] * scale
+                row += 1
+    return out[:row]
+
+
+@njit(cache=True, nogil=True)
+def _gaussian_sums(values, d, cos, axis_pmf, v, rm, disk, weights, lobe_index):
+    """f (h, 3) and p (h,) from the exp of `_gaussian_exponents` (R_k = that / (2 pi v_k)), summed over
+    the live lobes of each hit."""
+    h, K = len(d), len(v)
+    f, p = np.zeros((h, 3)), np.zeros(h)
+    row = 0
+    for i in range(h):
+        for k in range(K):
+            if not _live(i, k, d, rm, lobe_index):
+                continue
+            norm = 1.0 / (2.0 * math.pi * v[k])
+            value = values[row, 0] * norm
+            for c in range(3):
+                f[i, c] += value * weights[k, c]
+            term = 0.0
+            for a in range(3):
+                if axis_pmf[a] > 0:
+                    term += axis_pmf[a] * cos[i, a] * (values[row, 1 + a] * norm)
+            p[i] += disk[k] * term
+            row += 1
+    return f, p
+
+
+def _gaussian_terms(gaussians, axis_pmf, lobe_index, d, r, cos):
+    """f and p of Gaussian lobes: exponents by one loop, numpy's vectorised exp over all of them (a
+    scalar exp per term costs 2-3x more), the sums by another loop."""
+    v, rm, disk, weights = gaussians
+    values = _gaussian_exponents(d, r, v, rm, lobe_index)
+    return _gaussian_sums(np.exp(values, out=values), d, cos, np.asarray(axis_pmf, dtype=np.float64), v, rm,
+                          disk, weights, lobe_index)
+
+
 def _lobe_values(lobe, d, r_used, axis_cos):
     """R_k(d) 1[d < Rm_k] (h,) and sum_a pi_a |a . n| R_k(r_a) 1[d < Rm_k] (h,)."""
     values = lobe.R(np.concatenate([d[:, None], r_used], axis=1)) * (d < lobe.rm)[:, None]
     return values[:, 0], np.einsum("hu,hu->h", values[:, 1:], axis_cos)
-
-
-def _gaussian_mis_terms(profile, d, r_used, axis_cos):
-    """`mis_terms` for a profile of Gaussian lobes only: every lobe in one array, one exp call.
-
-    R_k(x) = exp(-x^2 / 2 v_k) / (2 pi v_k) (SPEC §2), as `GaussianLobe.R`;
-    the per-lobe loop costs ~70 numpy calls per batch, this one ~10.
-    """
-    v = np.array([lobe.v for lobe in profile.lobes])
-    radii = np.concatenate([d[:, None], r_used], axis=1)                       # (h, 1 + u)
-    values = np.exp(radii[:, :, None] ** 2 * (-0.5 / v))                       # (h, 1 + u, K)
-    values *= (d[:, None] < profile.rm)[:, None, :] * (1.0 / (2.0 * np.pi * v))
-    disk = profile.lobe_pmf * np.array([disk_constant(lobe) for lobe in profile.lobes])
-    f = values[:, 0, :] @ profile.weights
-    p = np.einsum("huk,hu->hk", values[:, 1:, :], axis_cos) @ disk
-    return f, p
 
 
 def _axes(axis_pmf, r, cos):
@@ -62,11 +146,15 @@ def _axes(axis_pmf, r, cos):
     return r[:, used], cos[:, used] * axis_pmf[used]
 
 
+_NO_LOBE = np.zeros(0, dtype=np.int64)
+
+
 def mis_terms(profile, axis_pmf, d, r, cos):
     """Weight MIS: R_c(d) (h, 3) and p(x) (h,), every lobe at every hit."""
+    gaussians = _gaussians(profile)
+    if gaussians is not None:
+        return _gaussian_terms(gaussians, axis_pmf, _NO_LOBE, d, r, cos)
     r_used, axis_cos = _axes(axis_pmf, r, cos)
-    if all(isinstance(lobe, GaussianLobe) for lobe in profile.lobes):
-        return _gaussian_mis_terms(profile, d, r_used, axis_cos)
     q = profile.lobe_pmf
     f = np.zeros((len(d), 3))
     p = np.zeros(len(d))
@@ -79,6 +167,9 @@ def mis_terms(profile, axis_pmf, d, r, cos):
 
 def single_terms(profile, axis_pmf, lobe_index, d, r, cos):
     """No weight MIS: w[k, c] R_k(d) 1[d < Rm_k] (h, 3) and p_k(x) (h,) for each hit's chosen lobe k."""
+    gaussians = _gaussians(profile)
+    if gaussians is not None:
+        return _gaussian_terms(gaussians, axis_pmf, np.asarray(lobe_index, dtype=np.int64), d, r, cos)
     r_used, axis_cos = _axes(axis_pmf, r, cos)
     q = profile.lobe_pmf
     f = np.zeros((len(d), 3))

@@ -9,7 +9,8 @@ For every kept hit x of a sample's probe segment, with selection weight w:
 
 and a sample's value is the sum over its hits. Written independently of the
 reference estimator (the cross-check compares the two); only the profile's
-math (warp, pdf_disk, R, lobe_pmf, rm) is shared.
+math (warp, pdf_disk, R, lobe_pmf, rm) is shared. The hits' geometry and
+the sum are compiled loops (numba); f and p come from `impl_numpy.density`.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from impl_numpy import density
 from impl_numpy.irradiance import irradiance
@@ -34,30 +36,67 @@ class SampleBatch:
     zero_pdf_hits: int
 
 
+SUB_BATCH = 8192  # samples run through the pipeline at once: their temporaries stay in cache
+
+
 def sample_values(ctx, strategy, P: np.ndarray, frames: np.ndarray, rng: np.random.Generator) -> SampleBatch:
-    """One estimator sample per row of `P` (n, 3) with shading `frames` (n, 3, 3)."""
-    profile = ctx.profile
+    """One estimator sample per row of `P` (n, 3) with shading `frames` (n, 3, 3).
+
+    The uniforms of every probe are drawn first, then the rows go through the
+    pipeline SUB_BATCH at a time (the hit choices of `uniform-one` and
+    `reservoir-4` draw their keys per piece).
+    """
     n = len(P)
     if strategy.peer is not None:
         ray, contribution, casts, shadow_rays, zero = peer_hits(ctx, strategy.peer, P, frames, rng)
         return SampleBatch(_per_sample(ray, contribution, n), casts, shadow_rays, zero)
-    probes = sample_probes(profile, strategy, P, frames, rng.random((n, 4)))
+    P, frames = np.ascontiguousarray(P, dtype=np.float64), np.ascontiguousarray(frames, dtype=np.float64)
+    u = rng.random((n, 4))
+    values = np.empty((n, 3))
+    casts = shadow_rays = zero = 0
+    for lo in range(0, n, SUB_BATCH):
+        rows = slice(lo, lo + SUB_BATCH)
+        values[rows], c, s, z = _spec_values(ctx, strategy, P[rows], frames[rows], u[rows], rng)
+        casts, shadow_rays, zero = casts + c, shadow_rays + s, zero + z
+    return SampleBatch(values, casts, shadow_rays, zero)
+
+
+def _spec_values(ctx, strategy, P, frames, u, rng):
+    """Per-sample values (n, 3) of a SPEC §3 strategy, probe casts, shadow rays and dropped hits."""
+    profile = ctx.profile
+    n = len(P)
+    probes = sample_probes(profile, strategy, P, frames, u)
     ray, x, prim, casts = probe_hits(ctx.object, probes.start, probes.axis, probes.length)
     kept, weight = select_hits(ray, n, strategy.hits, rng)
-    ray, x, normal = ray[kept], x[kept], ctx.object.normals[prim[kept]]
+    if strategy.hits != "all":
+        ray, x, prim = ray[kept], x[kept], prim[kept]
+    normal = ctx.object.normals[prim]
     E, shadow_rays = irradiance(ctx.shadow, ctx.scene.lights, x, normal)
-    d, r, cos = density.axis_geometry(frames[ray], x - P[ray], normal)
+    d, r, cos = density.hit_geometry(frames, P, ray, x, normal)
     if strategy.baseline:
         f, p = profile.Rd(d), density.uniform_disk_pdf(profile.rm_max, cos[:, 0])
     elif strategy.lobe == "mis":
         f, p = density.mis_terms(profile, strategy.axis_pmf, d, r, cos)
     else:
         f, p = density.single_terms(profile, strategy.axis_pmf, probes.lobe[ray], d, r, cos)
-    positive = p > 0
-    contribution = np.zeros_like(f)
-    contribution[positive] = (weight[positive] / p[positive])[:, None] * f[positive] * E[positive]
-    zero = int(np.count_nonzero(~positive & np.any(f * E > 0, axis=1)))
-    return SampleBatch(_per_sample(ray, contribution, n), casts, shadow_rays, zero)
+    values, zero = _sum_hits(ray, weight, f, p, E, n)
+    return values, casts, shadow_rays, zero
+
+
+@njit(cache=True, nogil=True)
+def _sum_hits(ray, weight, f, p, E, n):
+    """Per-sample sums (n, 3) of w f_c E_c / p over the hits with p > 0, and the count of hits with
+    f E > 0 but p = 0 (dropped)."""
+    values = np.zeros((n, 3))
+    zero = 0
+    for i in range(len(ray)):
+        if p[i] > 0:
+            scale = weight[i] / p[i]
+            for c in range(3):
+                values[ray[i], c] += scale * f[i, c] * E[i, c]
+        elif f[i, 0] * E[i, 0] > 0 or f[i, 1] * E[i, 1] > 0 or f[i, 2] * E[i, 2] > 0:
+            zero += 1
+    return values, zero
 
 
 def _per_sample(ray: np.ndarray, contribution: np.ndarray, n: int) -> np.ndarray:

@@ -3,30 +3,55 @@
     E_c(x) = sum_l E_l,c max(0, n(x) . w_l) V(x, w_l)
 
 `V` comes from Embree's OCCLUDED query against the object and the occluders,
-from x moved off the surface along its outward normal (the lit side).
+from x moved off the surface along its outward normal (the lit side). The
+shadow rays' origins and the sum are compiled loops (numba) around that query.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from impl_numpy.embree_scene import RayScene, occluded, to_local
+from impl_numpy.embree_scene import RayScene, occluded
 
 SHADOW_TFAR = 1e30
 
 
+@njit(cache=True, nogil=True)
+def _shadow_rays(points, normals, direction, offset, local):
+    """The lit points (n . w > 0), their cosines, and their shadow-ray origins: float32, about `local`."""
+    h = len(points)
+    lit, cos = np.empty(h, np.int64), np.empty(h)
+    origins = np.empty((h, 3), np.float32)
+    m = 0
+    for i in range(h):
+        c = normals[i, 0] * direction[0] + normals[i, 1] * direction[1] + normals[i, 2] * direction[2]
+        if c > 0:
+            lit[m], cos[m] = i, c
+            for j in range(3):
+                origins[m, j] = (points[i, j] + offset * normals[i, j]) - local[j]
+            m += 1
+    return lit[:m], cos[:m], origins[:m]
+
+
+@njit(cache=True, nogil=True)
+def _add_light(E, lit, cos, blocked, irradiance):
+    for m in range(len(lit)):
+        if not blocked[m]:
+            for c in range(3):
+                E[lit[m], c] += cos[m] * irradiance[c]
+
+
 def irradiance(scene: RayScene, lights, points: np.ndarray, normals: np.ndarray, pool=None):
     """E_c at `points` (h, 3) with outward unit `normals` (h, 3): shape (h, 3), and the shadow rays cast."""
+    points, normals = np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64)
     E = np.zeros((len(points), 3))
     cast = 0
     for light in lights:
-        cos = normals @ light.direction
-        lit = np.nonzero(cos > 0)[0]
+        lit, cos, origins = _shadow_rays(points, normals, light.direction, scene.offset, scene.origin)
         if lit.size == 0:
             continue
-        origins = to_local(scene, points[lit] + scene.offset * normals[lit])
         direction = light.direction[None].astype(np.float32)  # one row: embreex reuses it for every ray
-        blocked = occluded(scene, origins, direction, SHADOW_TFAR, pool)
-        E[lit] += np.where(blocked, 0.0, cos[lit])[:, None] * light.irradiance
+        _add_light(E, lit, cos, occluded(scene, origins, direction, SHADOW_TFAR, pool), light.irradiance)
         cast += lit.size
     return E, cast

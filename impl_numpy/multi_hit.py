@@ -23,13 +23,18 @@ components are all equal). A closed surface is crossed an even number of
 times between two points outside it (odd between inside and outside), so a
 segment whose count has the wrong parity is cast again, moved sideways by a
 few offsets (a measure-zero change of the sample).
+
+Between two Embree calls the crossings are recorded and the live rays moved
+on by one compiled loop (numba, `_advance`); the parity check is another.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from impl_numpy.embree_scene import RayScene, intersect, to_local
+from bssrdf_api.scene import Sphere
+from impl_numpy.embree_scene import RayScene, intersect
 
 MAX_ROUNDS = 64  # far above the crossings of any scene's segment; reaching it is a bug
 DUPLICATE_OFFSETS = 4.0
@@ -38,11 +43,40 @@ CHUNK = 1 << 15  # segments per thread when a pool is given
 NUDGE_OFFSETS = 16.0
 
 
-def _wrong_parity(mesh, starts, ends, counts) -> np.ndarray:
+@njit(cache=True, nogil=True, inline="always")
+def _inside(x, y, z, kind, a, b, sure_gap):
+    """Inside the solid (sphere: centre a, radius b[0]; box: corners a, b), and whether that is certain."""
+    if kind == 0:
+        gap = np.sqrt((x - a[0]) ** 2 + (y - a[1]) ** 2 + (z - a[2]) ** 2) - b[0]
+    else:
+        gap = max(a[0] - x, x - b[0], a[1] - y, y - b[1], a[2] - z, z - b[2])
+    return gap < 0, abs(gap) > sure_gap
+
+
+@njit(cache=True, nogil=True)
+def _parity_kernel(origins, directions, lengths, counts, kind, a, b, sure_gap):
     """Segments whose crossing count disagrees with the inside/outside state of their ends."""
-    inside_a, sure_a = mesh.contains(starts)
-    inside_b, sure_b = mesh.contains(ends)
-    return sure_a & sure_b & ((counts % 2 == 1) != (inside_a != inside_b))
+    bad = np.zeros(len(origins), np.bool_)
+    for i in range(len(origins)):
+        x, y, z = origins[i, 0], origins[i, 1], origins[i, 2]
+        in_a, sure_a = _inside(x, y, z, kind, a, b, sure_gap)
+        t = lengths[i]
+        in_b, sure_b = _inside(x + t * directions[i, 0], y + t * directions[i, 1], z + t * directions[i, 2],
+                               kind, a, b, sure_gap)
+        bad[i] = sure_a and sure_b and ((counts[i] % 2 == 1) != (in_a != in_b))
+    return bad
+
+
+def _wrong_parity(mesh, origins, directions, lengths, counts) -> np.ndarray:
+    """`Mesh.contains` of both ends of every segment, as one loop."""
+    solid = mesh.solid
+    if isinstance(solid, Sphere):
+        kind, a, b = 0, solid.center, np.array([solid.radius])
+        sure_gap = 2.0 * mesh.chord_error + 1e-12 * solid.radius
+    else:
+        kind, a, b, sure_gap = 1, solid.min, solid.max, 1e-12 * solid.size
+    return _parity_kernel(origins, directions, lengths, counts, kind, np.asarray(a, dtype=np.float64),
+                          np.asarray(b, dtype=np.float64), float(sure_gap))
 
 
 def _sideways(directions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -82,16 +116,14 @@ def probe_hits(scene: RayScene, origins: np.ndarray, directions: np.ndarray, len
                                                    lengths[i:i + CHUNK]), starts))
         return (np.concatenate([p[0] + i for p, i in zip(parts, starts)]), np.concatenate([p[1] for p in parts]),
                 np.concatenate([p[2] for p in parts]), sum(p[3] for p in parts))
+    origins, directions, lengths = (np.ascontiguousarray(a, dtype=np.float64) for a in (origins, directions, lengths))
     ray, points, prim, casts = _cross(scene, origins, directions, lengths)
     if scene.closed is None:
         return ray, points, prim, casts
-    origins = np.asarray(origins, dtype=np.float64)
-    lengths = np.asarray(lengths, dtype=np.float64)
     rng = np.random.default_rng(len(origins))  # deterministic nudges
     for _ in range(PARITY_RETRIES):
         counts = np.bincount(ray, minlength=len(origins))
-        ends = origins + lengths[:, None] * directions
-        bad = np.nonzero(_wrong_parity(scene.closed, origins, ends, counts))[0]
+        bad = np.nonzero(_wrong_parity(scene.closed, origins, directions, lengths, counts))[0]
         if bad.size == 0:
             break
         nudged = origins[bad] + NUDGE_OFFSETS * scene.offset * _sideways(directions[bad], rng)
@@ -107,43 +139,100 @@ def probe_hits(scene: RayScene, origins: np.ndarray, directions: np.ndarray, len
     return ray, points, prim, casts
 
 
+@njit(cache=True, nogil=True)
+def _begin(origins, directions, lengths, local):
+    """The float32 rays Embree sees (about the local origin), and their ends in float64 from those values."""
+    n = len(origins)
+    o32, d32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
+    end, previous, tfar = np.empty((n, 3)), np.full((n, 3), np.nan), np.empty(n, np.float32)
+    for i in range(n):
+        for j in range(3):
+            o32[i, j] = origins[i, j] - local[j]
+            d32[i, j] = directions[i, j]
+        for j in range(3):
+            end[i, j] = np.float64(o32[i, j]) + lengths[i] * np.float64(d32[i, j])
+        tfar[i] = lengths[i]
+    return o32, d32, end, previous, tfar
+
+
+@njit(cache=True, nogil=True)
+def _advance(t, prim, o32, d32, end, previous, ids, normals, offset, duplicate2):
+    """Record the crossings of one Embree pass and re-cast from the far side of each hit face.
+
+    A hit within sqrt(duplicate2) of the ray's previous crossing is that crossing again
+    (module docstring). Returns the fresh crossings (segment, local point, face) and the
+    rays still short of their ends, compacted.
+    """
+    n = len(ids)
+    hit_ray, hit_x, hit_prim = np.empty(n, np.int64), np.empty((n, 3)), np.empty(n, np.int32)
+    n_o32, n_d32, n_tfar = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
+    n_end, n_prev, n_ids = np.empty((n, 3)), np.empty((n, 3)), np.empty(n, np.int64)
+    x, moved = np.empty(3), np.empty(3)
+    h = m = 0
+    for i in range(n):
+        f = prim[i]
+        if f < 0:
+            continue
+        gap2, facing = 0.0, 0.0
+        for j in range(3):
+            x[j] = np.float64(o32[i, j]) + np.float64(t[i]) * np.float64(d32[i, j])
+            gap2 += (x[j] - previous[i, j]) ** 2
+            facing += normals[f, j] * np.float64(d32[i, j])
+        if not gap2 < duplicate2:  # NaN (no previous crossing) is fresh
+            hit_ray[h], hit_prim[h] = ids[i], f
+            for j in range(3):
+                hit_x[h, j] = x[j]
+            h += 1
+        side = -offset if facing < 0 else offset
+        remaining = 0.0
+        for j in range(3):
+            moved[j] = np.float32(x[j] + side * normals[f, j])
+            remaining += (end[i, j] - moved[j]) * np.float64(d32[i, j])
+        if remaining > 0:
+            for j in range(3):
+                n_o32[m, j], n_d32[m, j] = moved[j], d32[i, j]
+                n_end[m, j], n_prev[m, j] = end[i, j], x[j]
+            n_tfar[m], n_ids[m] = remaining, ids[i]
+            m += 1
+    return (hit_ray[:h], hit_x[:h], hit_prim[:h]), (n_o32[:m], n_d32[:m], n_end[:m], n_prev[:m], n_tfar[:m], n_ids[:m])
+
+
+@njit(cache=True, nogil=True)
+def _by_segment(rays, points, prims, n):
+    """The rounds' crossings grouped by segment (a stable counting sort: rounds are in order along each
+    segment), points moved back to world coordinates by the caller."""
+    count = np.zeros(n + 1, np.int64)
+    for s in rays:
+        count[s + 1] += 1
+    for s in range(n):
+        count[s + 1] += count[s]
+    order = np.empty(len(rays), np.int64)
+    for i in range(len(rays)):
+        order[count[rays[i]]] = i
+        count[rays[i]] += 1
+    return rays[order], points[order], prims[order]
+
+
 def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths: np.ndarray):
     """One multi-hit pass: the crossings of every segment, ordered by segment then distance."""
-    if len(origins) == 0:
+    n = len(origins)
+    if n == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0, dtype=np.int32), 0
-    # One row per live segment: origin, direction, end point, previous crossing
-    # (local float64 copies of the float32 values Embree sees), filtered at once.
-    state = np.empty((len(origins), 12))
-    state[:, 0:3] = to_local(scene, origins)
-    state[:, 3:6] = np.asarray(directions, dtype=np.float32)
-    state[:, 6:9] = state[:, 0:3] + np.asarray(lengths, dtype=np.float64)[:, None] * state[:, 3:6]
-    state[:, 9:12] = np.nan
-    ids = np.arange(len(origins))
-    tfar = np.asarray(lengths, dtype=np.float32)
+    o32, d32, end, previous, tfar = _begin(origins, directions, lengths, scene.origin)
+    ids = np.arange(n)
+    duplicate2 = (DUPLICATE_OFFSETS * scene.offset) ** 2
     rays, points, prims, casts = [], [], [], 0
     for _ in range(MAX_ROUNDS):
         casts += ids.size
-        t, prim = intersect(scene, state[:, 0:3].astype(np.float32), state[:, 3:6].astype(np.float32), tfar)
-        hit = prim >= 0
-        ids, prim, t, state = ids[hit], prim[hit], t[hit], state[hit]
-        o, d, end, previous = state[:, 0:3], state[:, 3:6], state[:, 6:9], state[:, 9:12]
-        x = o + t[:, None] * d
-        gap = x - previous
-        fresh = ~(np.einsum("ij,ij->i", gap, gap) < (DUPLICATE_OFFSETS * scene.offset) ** 2)
-        rays.append(ids[fresh])
-        points.append(x[fresh])
-        prims.append(prim[fresh])
-        normal = scene.normals[prim]
-        side = np.where(np.einsum("ij,ij->i", normal, d) < 0, -scene.offset, scene.offset)
-        state[:, 0:3] = (x + side[:, None] * normal).astype(np.float32)
-        state[:, 9:12] = x
-        remaining = np.einsum("ij,ij->i", end - state[:, 0:3], d)
-        go = remaining > 0
-        if not np.any(go):
+        t, prim = intersect(scene, o32, d32, tfar)
+        hits, live = _advance(t, prim, o32, d32, end, previous, ids, scene.normals, scene.offset, duplicate2)
+        rays.append(hits[0])
+        points.append(hits[1])
+        prims.append(hits[2])
+        o32, d32, end, previous, tfar, ids = live
+        if ids.size == 0:
             break
-        ids, state, tfar = ids[go], state[go], remaining[go].astype(np.float32)
     else:
         raise RuntimeError(f"probe segments still crossing after {MAX_ROUNDS} re-casts")
-    ray, pts, prim = np.concatenate(rays), np.concatenate(points) + scene.origin, np.concatenate(prims)
-    order = np.argsort(ray, kind="stable")  # rounds are in order along each segment
-    return ray[order], pts[order], prim[order], casts
+    ray, pts, prim = _by_segment(np.concatenate(rays), np.concatenate(points), np.concatenate(prims), n)
+    return ray, pts + scene.origin, prim, casts

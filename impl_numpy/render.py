@@ -18,16 +18,19 @@ from tqdm import tqdm
 
 from impl_numpy.context import cached_context
 from impl_numpy.estimator import sample_values
-from impl_numpy.moments import Moments
+from impl_numpy.moments import Moments, PixelMoments
 from impl_numpy.primary import shading_points
 from impl_numpy.probes import shading_frames
+from bssrdf_api.batches import BATCHES
 from bssrdf_api.results import PointEstimate, RenderResult
 from bssrdf_api.rng import rng_for
+from bssrdf_api.tail import PER_PIXEL, tail_fields
 from reference.surface import surface_normal
 from bssrdf_api.errors import InputError
 
 TILE = 16
-CHUNK = 1 << 15  # samples per estimator batch (bounds the temporaries to tens of MB)
+CHUNK = 1 << 15  # samples per chunk of a point estimate (each with its own random stream)
+BATCH = 1 << 13  # samples per estimator batch of a tile: their temporaries stay in cache
 
 
 def _check(spp, seed) -> None:
@@ -41,11 +44,12 @@ def _workers(threads) -> int:
     return max(1, int(threads) if threads else (os.cpu_count() or 1))
 
 
-def _run_batches(ctx, strategy, P, N, spp, rng, stats) -> Moments:
-    """`spp` samples at every point of P (m, 3), in batches of about CHUNK samples."""
+def _run_batches(ctx, strategy, P, N, pixel, spp, rng, stats) -> PixelMoments:
+    """`spp` samples at every point of P (m, 3) (row-major pixel indices `pixel`), in batches of about
+    BATCH samples."""
     frames = shading_frames(N)
-    moments = Moments(len(P))
-    per_batch = max(1, CHUNK // max(len(P), 1))
+    moments = PixelMoments(pixel, spp)
+    per_batch = max(1, BATCH // max(len(P), 1))
     for done in range(0, spp, per_batch):
         s = min(per_batch, spp - done)
         batch = sample_values(ctx, strategy, np.repeat(P, s, axis=0), np.repeat(frames, s, axis=0), rng)
@@ -90,7 +94,7 @@ def estimate_point(scene, profile, strategy, point, spp, seed) -> PointEstimate:
     with ThreadPoolExecutor(_workers(None)) as pool:
         parts = list(pool.map(job, range(len(chunks))))
     for moments, _ in parts:  # in chunk order: the result does not depend on the thread count
-        total.merge(moments.count, moments.mean, moments.m2)
+        total.merge(moments.count, moments.mean, moments.m2, moments.cross)
     stats = _merge([s for _, s in parts])
     stderr = np.sqrt(total.variance_of_mean()[0])
     return PointEstimate(value=total.mean[0], stderr=stderr, samples=int(spp),
@@ -104,7 +108,8 @@ def render(scene, profile, strategy, spp, seed, progress=False, threads=None) ->
     _check(spp, seed)
     points, normals, mask, ctx = shading_points(scene, profile)
     h, w = mask.shape
-    mean, var = np.zeros((h, w, 3)), np.zeros((h, w, 3))
+    mean, var, cov = np.zeros((h, w, 3)), np.zeros((h, w, 3)), np.zeros((h, w, 3))
+    batches, largest = np.zeros((h, w, BATCHES, 3)), np.full((h, w, PER_PIXEL), -np.inf)
     tiles_x = -(-w // TILE)
     tiles = [(ty, tx) for ty in range(-(-h // TILE)) for tx in range(tiles_x)]
     ray_seconds_before = ctx.object.ray_seconds[0] + ctx.shadow.ray_seconds[0]
@@ -118,8 +123,9 @@ def render(scene, profile, strategy, spp, seed, progress=False, threads=None) ->
         i, j = i + ty * TILE, j + tx * TILE
         if i.size:
             rng = rng_for(seed, scene.digest, profile.spec, strategy.name, ty * tiles_x + tx)
-            m = _run_batches(ctx, strategy, points[i, j], normals[i, j], int(spp), rng, stats)
-            mean[i, j], var[i, j] = m.mean, m.variance_of_mean()
+            m = _run_batches(ctx, strategy, points[i, j], normals[i, j], i * w + j, int(spp), rng, stats)
+            mean[i, j], var[i, j], cov[i, j] = m.mean, m.variance_of_mean(), m.covariance_of_mean()
+            batches[i, j], largest[i, j] = m.batch_means(), m.largest
         stats["cpu_seconds"] = time.thread_time() - job_start
         return stats
 
@@ -136,4 +142,6 @@ def render(scene, profile, strategy, spp, seed, progress=False, threads=None) ->
     extra = dict(ctx.describe(), shadow_rays=stats["shadow_rays"], ray_cpu_seconds=ray_seconds,
                  job_cpu_seconds=sum(p["cpu_seconds"] for p in parts), threads=_workers(threads))
     return RenderResult(mean=mean, var=var, mask=mask, spp=int(spp), seconds=time.perf_counter() - start,
-                        probe_rays=stats["probe_rays"], warnings=_warnings(stats) + ctx.warnings(), extra=extra)
+                        probe_rays=stats["probe_rays"], warnings=_warnings(stats) + ctx.warnings(), extra=extra,
+                        cov=cov, batches=batches, **tail_fields(largest[mask], mean[mask].sum(axis=1)))
+

@@ -11,6 +11,8 @@ One sample at a shading point P with normal N:
 
 This is the executable specification: it is written to be read, vectorised over
 the samples at one point, and every other implementation is checked against it.
+Steps 2 to 5 are the pieces in `reference.probe`, which the peers
+(`reference.peers`) share.
 """
 
 from __future__ import annotations
@@ -18,26 +20,25 @@ from __future__ import annotations
 import numpy as np
 
 from reference.frame import orthonormal_basis
-from reference.lighting import irradiance
+from reference.peers import peer_contributions
+from reference.probe import choose_index, lobe_integrand, probe_crossings, sample_radii, select_hits
 from reference.profile import Profile
-from reference.shapes import line_crossings
 from reference.strategy import Strategy
 from bssrdf_api.scene import Scene
 
-# The disk of axis a is spanned by the other two axes, in this order.
-_DISK_AXES = ((1, 2), (2, 0), (0, 1))
-
-
 def sample_contributions(scene: Scene, profile: Profile, strategy: Strategy, p, n, spp: int,
-                         rng: np.random.Generator) -> np.ndarray:
-    """The per-sample sums f/p for `spp` samples at point `p` with normal `n`, shape (spp, 3)."""
+                         rng: np.random.Generator, record: dict | None = None) -> np.ndarray:
+    """The per-sample sums f/p for `spp` samples at point `p` with normal `n`, shape (spp, 3).
+
+    With a `record` dict, keeps in ``record["min_denominator"]`` the smallest axis denominator
+    ``sum_a pi_a |a.n(x)|`` over the hits with f > 0 so far (the variance evidence of issue 17).
+    """
     t_axis, b_axis = orthonormal_basis(n)
     frame = np.stack([np.asarray(n, dtype=np.float64), t_axis, b_axis])  # rows: N, T, B
     u = rng.random((spp, 4))
     if strategy.baseline:
         return _uniform_disk(scene, profile, frame, p, u)
     if strategy.peer is not None:
-        from reference.peers import peer_contributions  # peers build on this module's pieces
         return peer_contributions(scene, profile, strategy.peer, p, n, spp, rng)
 
     axis = choose_index(strategy.axis_pmf, u[:, 0])
@@ -58,49 +59,11 @@ def sample_contributions(scene: Scene, profile: Profile, strategy: Strategy, p, 
         density = pdf_lobes[rows, :, lobe]
     with np.errstate(divide="ignore", invalid="ignore"):
         per_hit = np.where((valid & (density > 0))[..., None], numerator / density[..., None], 0.0)
+    if record is not None:
+        denominator = np.abs(normals @ frame.T) @ strategy.axis_pmf                      # (spp, 2)
+        seen = denominator[valid & np.any(numerator > 0, axis=-1)]
+        record["min_denominator"] = min(record.get("min_denominator", np.inf), seen.min(initial=np.inf))
     return select_hits(per_hit, valid, strategy.hits, rng.random(valid.shape))
-
-
-def sample_radii(lobes, lobe, u, warp=lambda lobe_k, u: lobe_k.warp(u)) -> np.ndarray:
-    """A radius per sample from its chosen lobe: ``warp(lobes[lobe[i]], u[i])``, one call per lobe."""
-    r = np.empty(len(u))
-    for k, lobe_k in enumerate(lobes):
-        chosen = lobe == k
-        r[chosen] = warp(lobe_k, u[chosen])
-    return r
-
-
-def choose_index(pmf, u) -> np.ndarray:
-    """Index i with probability pmf[i] (inversion of the discrete CDF)."""
-    cdf = np.cumsum(pmf)
-    return np.minimum(np.searchsorted(cdf, u * cdf[-1], side="right"), len(pmf) - 1)
-
-
-def disk_offsets(r, phi) -> np.ndarray:
-    """Polar disk coordinates to (x, y) on the unit-axis disk: r (cos phi, sin phi), shape (n, 2)."""
-    return np.stack([r * np.cos(phi), r * np.sin(phi)], axis=-1)
-
-
-def probe_crossings(scene, frame, p, axis, r, phi, half_length):
-    """Crossings of the probe segments with the object: points, normals, validity (spp, 2)."""
-    a = frame[axis]
-    i, j = np.array(_DISK_AXES)[axis].T
-    xy = disk_offsets(r, phi)
-    disk_point = p + xy[:, :1] * frame[i] + xy[:, 1:] * frame[j]
-    start = disk_point - half_length[:, None] * a
-    t, normals = line_crossings(scene.object, start, a)
-    valid = np.isfinite(t) & (t >= 0) & (t <= 2.0 * half_length[:, None])
-    hits = start[:, None, :] + np.where(valid, t, 0.0)[..., None] * a[:, None, :]
-    return hits, np.where(valid[..., None], normals, 0.0), valid
-
-
-def lobe_integrand(scene, profile, p, hits, normals, valid) -> np.ndarray:
-    """f_{k,c}(x) = w[k,c] R_k(|x-P|) 1[|x-P| < Rm_k] E_c(x) per lobe, shape (spp, 2, K, 3)."""
-    d = np.linalg.norm(hits - p, axis=-1)
-    e = irradiance(scene, hits.reshape(-1, 3), normals.reshape(-1, 3)).reshape(hits.shape)
-    e = np.where(valid[..., None], e, 0.0)
-    r_lobes = profile.lobe_values(d)                                   # (spp, 2, K)
-    return r_lobes[..., None] * profile.weights * e[..., None, :]
 
 
 def _pdf_per_lobe(profile, axis_pmf, frame, p, hits, normals) -> np.ndarray:
@@ -120,27 +83,6 @@ def _pdf_per_lobe(profile, axis_pmf, frame, p, hits, normals) -> np.ndarray:
         for k, lobe in enumerate(profile.lobes):
             pdf[..., k] += pi_a * cos * lobe.pdf_disk(r_a)
     return pdf * profile.lobe_pmf * (d[..., None] < profile.rm)
-
-
-def select_hits(per_hit, valid, mode: str, keys) -> np.ndarray:
-    """Combine the hits of each probe segment (SPEC §3 hit modes), shape (spp, 3).
-
-    ``all`` sums every hit; ``uniform-one`` keeps one valid hit chosen uniformly,
-    times their count n; ``reservoir-4`` keeps min(n, 4) hits chosen uniformly,
-    times n / min(n, 4). `keys` holds one uniform per hit, shape (spp, hits).
-    """
-    n = valid.sum(axis=1)
-    if mode == "all":
-        return per_hit.sum(axis=1)
-    keep = 1 if mode == "uniform-one" else 4
-    # A uniformly random subset of size min(n, keep): the valid hits with the smallest keys.
-    keys = np.where(valid, keys, np.inf)
-    rank = np.argsort(np.argsort(keys, axis=1), axis=1)
-    chosen = valid & (rank < keep)
-    m = np.minimum(n, keep)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scale = np.where(m > 0, n / np.maximum(m, 1), 0.0)
-    return (per_hit * chosen[..., None]).sum(axis=1) * scale[:, None]
 
 
 def _uniform_disk(scene, profile, frame, p, u) -> np.ndarray:

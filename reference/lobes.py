@@ -31,17 +31,24 @@ def _below_rm(r, rm):
 
 @dataclass(frozen=True)
 class GaussianLobe:
-    """R(d) = exp(-d^2 / 2v) / (2 pi v), truncated at sqrt(12.46 v)."""
+    """R(d) = exp(-d^2 / 2v) / (2 pi v), truncated at Rm = sqrt(rm_k v).
+
+    ``rm_k`` is the truncation multiplier, 12.46 by default (SPEC §2); other values
+    are an experiment (docs/claims.md): the truncation keeps all but exp(-rm_k / 2)
+    of the lobe's energy on the plane.
+    """
 
     v: float
+    rm_k: float = GAUSSIAN_RM_FACTOR
 
     @property
     def rm(self) -> float:
-        return math.sqrt(GAUSSIAN_RM_FACTOR * self.v)
+        return math.sqrt(self.rm_k * self.v)
 
     @property
     def spec(self) -> str:
-        return f"gaussian:v={self.v!r}"
+        extra = "" if self.rm_k == GAUSSIAN_RM_FACTOR else f",rm_k={self.rm_k!r}"
+        return f"gaussian:v={self.v!r}{extra}"
 
     def _truncated_mass(self) -> float:
         return -math.expm1(-self.rm**2 / (2.0 * self.v))

@@ -19,10 +19,10 @@ import math
 import numpy as np
 from scipy import optimize
 
-from reference.estimator import choose_index, lobe_integrand, probe_crossings, sample_radii, select_hits
 from reference.frame import cycles_basis, orthonormal_basis
 from reference.lighting import irradiance
 from reference.lobes import BurleyLobe, GaussianLobe
+from reference.probe import choose_index, lobe_integrand, probe_crossings, sample_radii, select_hits
 from reference.profile import Profile
 from bssrdf_api.errors import InputError
 

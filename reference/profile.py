@@ -3,7 +3,9 @@
     R_c(d) = sum_k w[k, c] R_k(d) 1[d < Rm_k]
 
 A profile is given as a spec string (``gaussian:v=0.01``, ``skin``,
-``cubic:R=0.3``, ``burley:d=0.02``) or as a TOML file of lobes::
+``cubic:R=0.3``, ``burley:d=0.02``; ``gaussian:v=0.01,rm_k=8`` truncates at
+sqrt(8 v) instead of SPEC §2's sqrt(12.46 v)) or as a TOML file of lobes
+(a Gaussian lobe may set ``rm_k``)::
 
     name = "fitted"
     [[lobes]]
@@ -90,10 +92,18 @@ def parse_profile(spec: str | Path) -> Profile:
     kind, sep, args = text.partition(":")
     if sep and kind in _LOBE_TYPES:
         cls, key = _LOBE_TYPES[kind]
-        name, eq, value = args.partition("=")
+        first, _, option = args.partition(",")
+        name, eq, value = first.partition("=")
         if name != key or not eq:
             raise InputError("--profile", f"{text!r}: expected {kind}:{key}=VALUE")
-        lobe = cls(_positive(value, f"--profile {kind}:{key}"))
+        options = {}
+        if option:
+            option_name, eq, option_value = option.partition("=")
+            if kind != "gaussian" or option_name != "rm_k" or not eq:
+                raise InputError("--profile", f"{text!r}: the only option is gaussian:v=V,rm_k=K "
+                                              "(the truncation multiplier)")
+            options["rm_k"] = _positive(option_value, "--profile gaussian:rm_k")
+        lobe = cls(_positive(value, f"--profile {kind}:{key}"), **options)
         return Profile(text, (lobe,), np.ones((1, CHANNELS)))
     path = Path(text)
     if path.suffix == ".toml" or path.is_file():
@@ -118,10 +128,12 @@ def load_profile_file(path: Path) -> Profile:
         if not isinstance(t, dict) or t.get("type") not in _LOBE_TYPES:
             raise InputError(f"{field}.type", f"must be one of {', '.join(_LOBE_TYPES)}")
         cls, key = _LOBE_TYPES[t["type"]]
-        extra = set(t) - {"type", key, "weights"}
+        options = {"rm_k"} if t["type"] == "gaussian" else set()
+        extra = set(t) - {"type", key, "weights"} - options
         if extra:
             raise InputError(f"{field}.{sorted(extra)[0]}", f"unknown field for a {t['type']} lobe")
-        lobes.append(cls(_positive(t.get(key), f"{field}.{key}")))
+        lobes.append(cls(_positive(t.get(key), f"{field}.{key}"),
+                         **{o: _positive(t[o], f"{field}.{o}") for o in options if o in t}))
         weights.append(_weights(t.get("weights"), f"{field}.weights"))
     w = np.array(weights)
     if not np.any(w > 0):

@@ -15,6 +15,8 @@ import numpy as np
 from tqdm import tqdm
 
 from bssrdf_api.camera import orthographic_rays
+from bssrdf_api.batches import BATCHES, batch_means
+from bssrdf_api.tail import PER_PIXEL, keep_largest, tail_fields
 from reference.estimator import sample_contributions
 from reference.profile import Profile
 from bssrdf_api.results import PointEstimate, RenderResult
@@ -55,12 +57,15 @@ def primary_hits(scene: Scene):
 
 def render(scene: Scene, profile: Profile, strategy: Strategy, spp: int, seed: int,
            progress: bool = False, threads=None) -> RenderResult:
-    """Render the scene's camera view: per-pixel mean and variance of the mean."""
+    """Render the scene's camera view: per-pixel mean, variance of the mean, batch means and largest samples."""
     start = time.perf_counter()
     points, normals, mask = primary_hits(scene)
     h, w = mask.shape
     mean = np.zeros((h, w, 3))
     var = np.zeros((h, w, 3))
+    cov = np.zeros((h, w, 3))  # covariance of the mean between channels R-G, R-B, G-B
+    batches, largest = np.zeros((h, w, BATCHES, 3)), np.full((h, w, PER_PIXEL), -np.inf)
+    record = {}  # the smallest axis denominator over the image (reference.estimator)
     tiles_x = -(-w // TILE)
     tiles = [(ty, tx) for ty in range(-(-h // TILE)) for tx in range(tiles_x)]
     bar = tqdm(total=int(mask.sum()), desc=f"reference {scene.name}", unit="px",
@@ -71,15 +76,31 @@ def render(scene: Scene, profile: Profile, strategy: Strategy, spp: int, seed: i
             for j in range(tx * TILE, min((tx + 1) * TILE, w)):
                 if not mask[i, j]:
                     continue
-                s = sample_contributions(scene, profile, strategy, points[i, j], normals[i, j], spp, rng)
+                s = sample_contributions(scene, profile, strategy, points[i, j], normals[i, j], spp, rng, record)
                 mean[i, j] = s.mean(axis=0)
                 var[i, j] = s.var(axis=0, ddof=1) / spp if spp > 1 else np.inf  # undefined from one sample
+                cov[i, j] = _channel_covariance(s) / spp if spp > 1 else np.inf
+                batches[i, j] = batch_means(s[None], np.array([i * w + j]), spp)[0]
+                largest[i, j] = keep_largest(None, s.sum(axis=1)[None])[0]
                 bar.update()
     bar.close()
     return RenderResult(mean=mean, var=var, mask=mask, spp=spp, seconds=time.perf_counter() - start,
-                        probe_rays=int(mask.sum()) * spp, warnings=_nonfinite_warning(mean))
+                        probe_rays=int(mask.sum()) * spp, warnings=_nonfinite_warning(mean),
+                        cov=cov, batches=batches, min_denominator=_finite_or_none(record.get("min_denominator")),
+                        **tail_fields(largest[mask], mean[mask].sum(axis=1)))
+
+
+def _finite_or_none(x) -> float | None:
+    return float(x) if x is not None and np.isfinite(x) else None
+
+
+def _channel_covariance(s) -> np.ndarray:
+    """Sample covariance of the channel pairs (R, G), (R, B), (G, B) of samples s (spp, 3)."""
+    c = np.cov(s, rowvar=False)
+    return np.array([c[0, 1], c[0, 2], c[1, 2]])
 
 
 def _nonfinite_warning(values) -> tuple[str, ...]:
     bad = int(np.sum(~np.isfinite(values)))
     return (f"{bad} non-finite values",) if bad else ()
+

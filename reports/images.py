@@ -2,8 +2,8 @@
 
 The report ships these maps as float32 arrays and the page colours them
 (so exposure and zoom change without a round trip); the colour maps are
-tables built here and sent to the page, so the colour bars (PNG, written
-here) and the panels use the same colours.
+matplotlib's tables, sent to the page from here, so the colour bars (PNG,
+written here) and the panels use the same colours.
 """
 
 from __future__ import annotations
@@ -14,40 +14,36 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 from PIL import Image
 from scipy import stats
 
 from bssrdf_api.exr import read_exr, split_channels
-from reports.metrics import RELMSE_EPSILON, t_testable
+from metrics.job import RELMSE_EPSILON, t_testable
+from metrics.sidak import sidak_level
 
 RELATIVE_EPS = RELMSE_EPSILON  # the error map's eps is relMSE's (SPEC §6)
 
-# viridis (matplotlib's perceptually uniform map), sampled at 0, 0.1, ..., 1
-_VIRIDIS = np.array([
-    [0.267004, 0.004874, 0.329415], [0.282623, 0.140926, 0.457517], [0.253935, 0.265254, 0.529983],
-    [0.206756, 0.371758, 0.553117], [0.163625, 0.471133, 0.558148], [0.127568, 0.566949, 0.550556],
-    [0.134692, 0.658636, 0.517649], [0.266941, 0.748751, 0.440573], [0.477504, 0.821444, 0.323195],
-    [0.741388, 0.873449, 0.149561], [0.993248, 0.906157, 0.143936]])
-# a blue-white-red diverging map (negative error blue, positive red), after ColorBrewer RdBu
-_RDBU = np.array([
-    [0.019608, 0.188235, 0.380392], [0.129412, 0.400000, 0.674510], [0.262745, 0.576471, 0.764706],
-    [0.572549, 0.772549, 0.870588], [0.819608, 0.898039, 0.941176], [0.968627, 0.968627, 0.968627],
-    [0.992157, 0.858824, 0.780392], [0.956863, 0.647059, 0.509804], [0.839216, 0.376471, 0.301961],
-    [0.698039, 0.094118, 0.168627], [0.403922, 0.000000, 0.121569]])
+# The page's colour maps by the names the page uses: matplotlib's tables, exactly. Variance:
+# viridis (perceptually uniform); signed error: ColorBrewer RdBu reversed (negative blue, positive red).
+COLOUR_MAPS = {"viridis": "viridis", "rdbu": "RdBu_r", "magma": "magma"}
+TABLE_SIZE = 256  # entries of each table (matplotlib's own size for both maps)
 
 
-def colour_table(name: str, n: int = 256) -> np.ndarray:
-    """An ``(n, 3)`` uint8 table of the colour map ``name`` (``viridis`` or ``rdbu``), linear between its stops."""
-    stops = {"viridis": _VIRIDIS, "rdbu": _RDBU}[name]
-    t = np.linspace(0.0, 1.0, n)
-    at = np.linspace(0.0, 1.0, len(stops))
-    rgb = np.stack([np.interp(t, at, stops[:, c]) for c in range(3)], axis=-1)
-    return np.round(rgb * 255).astype(np.uint8)
+def colour_table(name: str) -> np.ndarray:
+    """The ``(TABLE_SIZE, 3)`` uint8 table of the page's colour map ``name`` (`COLOUR_MAPS`).
+
+    Entry ``i`` is matplotlib's colour for ``t = i / (TABLE_SIZE - 1)``; for maps of 256 entries that
+    is each entry of matplotlib's own table. The page looks ``t`` up as matplotlib does, at entry
+    ``min(floor(t · TABLE_SIZE), TABLE_SIZE - 1)``.
+    """
+    rgba = colormaps[COLOUR_MAPS[name]](np.linspace(0.0, 1.0, TABLE_SIZE))
+    return np.round(rgba[:, :3] * 255).astype(np.uint8)
 
 
-def colour_bar_png(name: str, width: int = 256, height: int = 12) -> bytes:
-    """A horizontal colour bar of map ``name`` as PNG bytes (low values on the left)."""
-    row = colour_table(name, width)[None, :, :]
+def colour_bar_png(name: str, height: int = 12) -> bytes:
+    """A horizontal colour bar of map ``name`` as PNG bytes, one column per table entry (low values on the left)."""
+    row = colour_table(name)[None, :, :]
     buf = io.BytesIO()
     Image.fromarray(np.repeat(row, height, axis=0), "RGB").save(buf, format="PNG")
     return buf.getvalue()
@@ -75,7 +71,7 @@ def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int |
     Each pixel-channel is a two-sided test of ``mean = ref`` on ``z = (mean - ref) / sqrt(var + var_ref)``
     (``var`` is the variance of the mean; ``var_ref`` that of a Monte Carlo ground truth, 0 for
     an exact image): Student's t with ``spp - 1`` degrees of freedom when ``spp`` is given (the
-    variance comes from the same samples, as in `reports.metrics.bias_test`), normal otherwise.
+    variance comes from the same samples, as in `metrics.job.bias_test`), normal otherwise.
     With heavy-tailed samples at low spp the sample mean is skewed and the test's level is only
     approximate. The per-test level is ``1 - (1 - alpha)**(1/m)`` over the ``m`` tested
     pixel-channels (Šidák), so an unbiased image shows a significant pixel with probability
@@ -83,7 +79,7 @@ def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int |
 
     A pixel-channel is not tested (``untested``) when its variance is zero (all its samples were
     equal: at low spp as likely a run of zeros near a shadow edge as a deterministic error) or,
-    given ``spp``, when `reports.metrics.t_testable` finds too few effective samples for a t test
+    given ``spp``, when `metrics.job.t_testable` finds too few effective samples for a t test
     (the rule of the bias metric). The error map still shows it.
     """
     var_total = var + (0.0 if var_ref is None else var_ref)
@@ -92,7 +88,7 @@ def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int |
     if spp is not None:
         tested &= t_testable(mean, var, spp)  # the same pixels as the bias metric tests
     m = int(tested.sum())
-    alpha_pixel = 1.0 - (1.0 - alpha) ** (1.0 / max(m, 1))
+    alpha_pixel = sidak_level(alpha, m)
     with np.errstate(divide="ignore", invalid="ignore"):
         z = np.where(tested, diff / np.sqrt(np.where(tested, var_total, 1.0)), 0.0)
     tail = stats.t(df=spp - 1).sf if spp is not None and spp >= 2 else stats.norm.sf
@@ -146,3 +142,12 @@ def load_job_images(store_dir, image_path, exact_path=None) -> JobImages:
         if ref_mask is not None:
             mask = mask & ref_mask
     return JobImages(mean=mean, var=var, mask=mask, ref=ref, var_ref=var_ref)
+
+
+def row_images(store_dir, row) -> JobImages:
+    """The images of a result row of the store (its ``image_path`` and ``exact_path``, when set)."""
+    def path(key):
+        v = row.get(key)
+        return v if isinstance(v, str) and v else None
+
+    return load_job_images(store_dir, path("image_path"), path("exact_path"))

@@ -1,155 +1,165 @@
-"""Plots as inline SVG, written by hand (no plotting library): log-log curves, bars, trends.
+"""The report's plots, drawn by matplotlib and embedded as inline SVG (the page stays offline).
 
-Every mark carries a ``<title>`` with its numbers, so a value can be read off
-the page by hovering, and every label is HTML-escaped.
+`svg` turns a figure into markup for the page: text stays text
+(``svg.fonttype = none``), ids are made unique per plot so several plots share
+a page, and each mark named in ``tooltips`` gets an SVG ``<title>`` with its
+numbers, so a value can be read off the page by hovering. Labels are
+matplotlib's text, XML-escaped by its SVG writer.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import io
 import math
-from html import escape
+import re
+import xml.etree.ElementTree as ET
 
-import numpy as np
+import matplotlib
+from matplotlib.colors import to_hex
+from matplotlib.figure import Figure
+from markupsafe import Markup
 
-# Tableau 10: distinct on white and in print
-PALETTE = ["#4e79a7", "#f28e2b", "#e15759", "#76b7b2", "#59a14f",
-           "#edc948", "#b07aa1", "#ff9da7", "#9c755f", "#bab0ac"]
-_FONT = 'font-family="system-ui, sans-serif" font-size="11"'
+SVG_NS, XLINK_NS = "http://www.w3.org/2000/svg", "http://www.w3.org/1999/xlink"
+ET.register_namespace("", SVG_NS)
+ET.register_namespace("xlink", XLINK_NS)
+STYLE = {"svg.fonttype": "none", "svg.hashsalt": "bssrdf-bench", "font.size": 8,
+         "font.family": ["DejaVu Sans", "sans-serif"], "axes.grid": True, "grid.color": "0.9",
+         "axes.axisbelow": True}
+PALETTE = [to_hex(c) for c in matplotlib.colormaps["tab10"].colors]  # Tableau 10: distinct on white and in print
+WIDTH = 4.6  # inches at 96 px: about the 440 px the report's figures are laid out for
 
 
 def colour(i: int) -> str:
-    """The ``i``-th colour of the palette (cycling)."""
+    """The ``i``-th colour of the palette (cycling), as ``#rrggbb``."""
     return PALETTE[i % len(PALETTE)]
 
 
-def _fmt(v: float) -> str:
-    return f"{v:.3g}"
+def styled(plot):
+    """``plot`` drawn in the report's `STYLE` (matplotlib reads it as the figure and axes are made)."""
+    @functools.wraps(plot)
+    def draw(*args, **kwargs):
+        with matplotlib.rc_context(STYLE):
+            return plot(*args, **kwargs)
+    return draw
 
 
-def _log_range(values) -> tuple[float, float]:
-    v = np.asarray([x for x in values if x > 0 and math.isfinite(x)], dtype=float)
-    if v.size == 0:
-        return 0.0, 1.0
-    lo, hi = math.floor(math.log10(v.min())), math.ceil(math.log10(v.max()))
-    return float(lo), float(hi if hi > lo else lo + 1)
+def figure(height: float) -> Figure:
+    """A white figure `WIDTH` wide and ``height`` inches high."""
+    return Figure(figsize=(WIDTH, height), dpi=96, layout="constrained")
 
 
-def _decade_label(e: int) -> str:
-    return f"1e{e}" if not -2 <= e <= 3 else _fmt(10.0 ** e)
+def _finite_positive(*values) -> bool:
+    return all(v > 0 and math.isfinite(v) for v in values)
 
 
-def _log_y_frame(width, height, left, top, pw, ph, y0, y1):
-    """The opening of a plot with a log y axis from 10^y0 to 10^y1: its SVG parts and the y mapping."""
-    def py(y):
-        return top + ph - (math.log10(y) - y0) / (y1 - y0) * ph
+@styled
+def svg(fig: Figure, tooltips: dict[str, list[str]] | None = None) -> Markup:
+    """``fig`` as an inline ``<svg class="plot">``.
 
-    out = [f'<svg class="plot" viewBox="0 0 {width} {height}" width="{width}" height="{height}" {_FONT}>',
-           f'<rect x="{left}" y="{top}" width="{pw}" height="{ph}" fill="#fff" stroke="#999"/>']
-    for e in range(int(y0), int(y1) + 1):
-        y = py(10.0 ** e)
-        out.append(f'<line x1="{left}" y1="{y:.1f}" x2="{left + pw}" y2="{y:.1f}" stroke="#e4e4e4"/>'
-                   f'<text x="{left - 4}" y="{y + 4:.1f}" text-anchor="end">{_decade_label(e)}</text>')
-    return out, py
+    ``tooltips`` maps an artist's gid to the texts of its marks, in order: the markers of a
+    `Line2D` (its ``<use>`` elements) or the one shape of a patch.
+    """
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    text = buf.getvalue()
+    root = ET.fromstring(text)
+    root.remove(root.find(f"{{{SVG_NS}}}metadata"))
+    prefix = "p" + hashlib.sha1(text.encode()).hexdigest()[:8]
+    _prefix_ids(root, prefix)
+    for el in root.iter():  # matplotlib's indentation: a third of the text, none of the picture
+        el.text = el.text if el.text and el.text.strip() else None
+        el.tail = el.tail if el.tail and el.tail.strip() else None
+    root.set("class", "plot")
+    for gid, titles in (tooltips or {}).items():
+        group = root.find(f".//*[@id='{prefix}-{gid}']")
+        marks = list(group.iter(f"{{{SVG_NS}}}use")) or [group]
+        for mark, title in zip(marks, titles):
+            tip = ET.Element(f"{{{SVG_NS}}}title")
+            tip.text = title
+            mark.insert(0, tip)
+    return Markup(ET.tostring(root, encoding="unicode"))
 
 
-def loglog_svg(series: list[dict], xlabel: str, ylabel: str, width: int = 440, height: int = 300) -> str:
-    """Curves ``y(x)`` on log-log axes with decade grid lines.
+def _prefix_ids(root: ET.Element, prefix: str) -> None:
+    """Every id of the plot (and each reference to one) prefixed, so plots on one page never share an id."""
+    href = f"{{{XLINK_NS}}}href"
+    for el in root.iter():
+        if "id" in el.attrib:
+            el.set("id", f"{prefix}-{el.get('id')}")
+        if el.get(href, "").startswith("#"):
+            el.set(href, f"#{prefix}-{el.get(href)[1:]}")
+        for name in ("clip-path", "mask"):
+            if name in el.attrib:
+                el.set(name, re.sub(r"url\(#([^)]*)\)", rf"url(#{prefix}-\1)", el.get(name)))
+
+
+@styled
+def loglog_svg(series: list[dict], xlabel: str, ylabel: str) -> Markup:
+    """Curves ``y(x)`` on log-log axes, a marker per point.
 
     Parameters
     ----------
     series : list of dict
-        Each ``{"label", "x", "y", "colour"}``; points with non-positive values are dropped.
+        Each ``{"label", "x", "y", "colour"}`` and optionally ``"notes"`` (text added to each
+        point's tooltip); points with non-positive or non-finite values are dropped.
     xlabel, ylabel : str
         Axis titles.
     """
-    left, right, top, bottom = 56, 12, 10, 40
-    pw, ph = width - left - right, height - top - bottom
-    xs = [x for s in series for x in s["x"]]
-    ys = [y for s in series for y in s["y"]]
-    x0, x1 = _log_range(xs)
-    y0, y1 = _log_range(ys)
-
-    def px(x):
-        return left + (math.log10(x) - x0) / (x1 - x0) * pw
-
-    out, py = _log_y_frame(width, height, left, top, pw, ph, y0, y1)
-    for e in range(int(x0), int(x1) + 1):
-        x = px(10.0 ** e)
-        out.append(f'<line x1="{x:.1f}" y1="{top}" x2="{x:.1f}" y2="{top + ph}" stroke="#e4e4e4"/>'
-                   f'<text x="{x:.1f}" y="{top + ph + 14}" text-anchor="middle">{_decade_label(e)}</text>')
-    out.append(f'<text x="{left + pw / 2}" y="{height - 6}" text-anchor="middle">{escape(xlabel)}</text>'
-               f'<text transform="translate(12 {top + ph / 2}) rotate(-90)" text-anchor="middle">{escape(ylabel)}</text>')
-    for s in series:
-        pts = [(x, y) for x, y in zip(s["x"], s["y"]) if x > 0 and y > 0 and math.isfinite(x) and math.isfinite(y)]
+    fig = figure(3.1)
+    ax = fig.add_subplot(xscale="log", yscale="log", xlabel=xlabel, ylabel=ylabel)
+    tips = {}
+    for k, s in enumerate(series):
+        notes = s.get("notes") or [""] * len(s["x"])
+        pts = [(x, y, n) for x, y, n in zip(s["x"], s["y"], notes) if _finite_positive(x, y)]
         if not pts:
             continue
-        path = " ".join(f"{px(x):.1f},{py(y):.1f}" for x, y in pts)
-        label = escape(s["label"])
-        out.append(f'<g class="series"><title>{label}</title>'
-                   f'<polyline points="{path}" fill="none" stroke="{s["colour"]}" stroke-width="1.8"/>')
-        for (x, y), extra in zip(pts, s.get("notes", [""] * len(pts))):
-            out.append(f'<circle cx="{px(x):.1f}" cy="{py(y):.1f}" r="2.6" fill="{s["colour"]}">'
-                       f'<title>{label}: {escape(xlabel)} {_fmt(x)}, {escape(ylabel)} {_fmt(y)}{escape(extra)}</title></circle>')
-        out.append("</g>")
-    out.append("</svg>")
-    return "".join(out)
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], color=s["colour"], lw=1.5, marker="o", ms=3.5,
+                gid=f"series-{k}", label=s["label"])
+        tips[f"series-{k}"] = [f"{s['label']}: {xlabel} {x:.3g}, {ylabel} {y:.3g}{n}" for x, y, n in pts]
+    return svg(fig, tips)
 
 
-def bars_svg(labels: list[str], values: list[float], colours: list[str], xlabel: str, width: int = 440) -> str:
-    """Horizontal bars on a log axis (values spanning decades), each labelled with its value."""
-    left, right, row = min(300, 16 + int(6.2 * max((len(l) for l in labels), default=4))), 60, 18
-    height = row * len(labels) + 34
-    pw = width - left - right
-    x0, x1 = _log_range(values)
-    x0 -= 1  # room so the smallest bar is visible
-
-    def px(v):
-        return left + (math.log10(v) - x0) / (x1 - x0) * pw
-
-    out = [f'<svg class="plot" viewBox="0 0 {width} {height}" width="{width}" height="{height}" {_FONT}>']
-    for e in range(int(x0), int(x1) + 1):
-        x = px(10.0 ** e)
-        out.append(f'<line x1="{x:.1f}" y1="4" x2="{x:.1f}" y2="{height - 28}" stroke="#e4e4e4"/>'
-                   f'<text x="{x:.1f}" y="{height - 16}" text-anchor="middle">{_decade_label(e)}</text>')
-    for i, (label, v, c) in enumerate(zip(labels, values, colours)):
-        y = 4 + i * row
-        out.append(f'<text x="{left - 6}" y="{y + 12}" text-anchor="end">{escape(label)}</text>')
-        if v > 0 and math.isfinite(v):
-            out.append(f'<rect x="{left}" y="{y + 2}" width="{max(px(v) - left, 1):.1f}" height="{row - 5}" fill="{c}">'
-                       f'<title>{escape(label)}: {_fmt(v)}</title></rect>'
-                       f'<text x="{px(v) + 4:.1f}" y="{y + 12}">{_fmt(v)}</text>')
+@styled
+def bars_svg(labels: list[str], values: list[float], colours: list[str], xlabel: str) -> Markup:
+    """Horizontal bars on a log axis (values spanning decades), each labelled with its value; a row
+    whose value is not positive and finite reads ``n/a``."""
+    fig = figure(0.6 + 0.22 * max(len(labels), 1))
+    ax = fig.add_subplot(xscale="log", xlabel=xlabel)
+    ok = [_finite_positive(v) for v in values]
+    lowest = min((v for v, good in zip(values, ok) if good), default=1.0) / 10  # bars start a decade below
+    tips = {}
+    for i, (label, v, c, good) in enumerate(zip(labels, values, colours, ok)):
+        if good:
+            ax.barh(i, v - lowest, left=lowest, color=c, height=0.7, gid=f"bar-{i}")
+            ax.annotate(f"{v:.3g}", (v, i), xytext=(3, 0), textcoords="offset points", va="center")
+            tips[f"bar-{i}"] = [f"{label}: {v:.3g}"]
         else:
-            out.append(f'<text x="{left + 4}" y="{y + 12}" fill="#888">n/a</text>')
-    out.append(f'<text x="{left + pw / 2}" y="{height - 3}" text-anchor="middle">{escape(xlabel)}</text></svg>')
-    return "".join(out)
+            ax.annotate("n/a", (lowest, i), xytext=(3, 0), textcoords="offset points", va="center", color="0.5")
+    ax.set_yticks(range(len(labels)), labels)
+    ax.set_ylim(len(labels) - 0.5, -0.5)
+    ax.set_xlim(left=lowest)
+    ax.grid(False, axis="y")
+    ax.margins(x=0.15)
+    return svg(fig, tips)
 
 
-def trend_svg(series: list[dict], runs: list[str], ylabel: str, width: int = 440, height: int = 220) -> str:
-    """Values over successive runs (x: run index, oldest left), log y axis; ``series`` as in `loglog_svg`
-    with ``x`` holding run indices into ``runs``."""
-    left, right, top, bottom = 56, 12, 10, 34
-    pw, ph = width - left - right, height - top - bottom
-    y0, y1 = _log_range([y for s in series for y in s["y"]])
-    n = max(len(runs) - 1, 1)
-
-    def px(i):
-        return left + i / n * pw
-
-    out, py = _log_y_frame(width, height, left, top, pw, ph, y0, y1)
-    step = max(1, len(runs) // 6)
-    for i in range(0, len(runs), step):
-        anchor = "start" if i == 0 else "end" if i == len(runs) - 1 else "middle"
-        out.append(f'<text x="{px(i):.1f}" y="{top + ph + 14}" text-anchor="{anchor}">{escape(runs[i][:10])}</text>')
-    out.append(f'<text transform="translate(12 {top + ph / 2}) rotate(-90)" text-anchor="middle">{escape(ylabel)}</text>')
-    for s in series:
-        pts = [(i, y) for i, y in zip(s["x"], s["y"]) if y > 0 and math.isfinite(y)]
+@styled
+def trend_svg(series: list[dict], runs: list[str], ylabel: str) -> Markup:
+    """Values over successive runs (x: run index, oldest left) on a log y axis; ``series`` as in
+    `loglog_svg` with ``x`` holding indices into ``runs`` (at most six of which label the axis)."""
+    fig = figure(2.3)
+    ax = fig.add_subplot(yscale="log", ylabel=ylabel)
+    tips = {}
+    for k, s in enumerate(series):
+        pts = [(i, y) for i, y in zip(s["x"], s["y"]) if _finite_positive(y)]
         if not pts:
             continue
-        label = escape(s["label"])
-        out.append(f'<g class="series"><title>{label}</title><polyline fill="none" stroke="{s["colour"]}" stroke-width="1.6" '
-                   f'points="{" ".join(f"{px(i):.1f},{py(y):.1f}" for i, y in pts)}"/>')
-        out.extend(f'<circle cx="{px(i):.1f}" cy="{py(y):.1f}" r="2.4" fill="{s["colour"]}">'
-                   f'<title>{label} · {escape(runs[i])}: {_fmt(y)}</title></circle>' for i, y in pts)
-        out.append("</g>")
-    out.append("</svg>")
-    return "".join(out)
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], color=s["colour"], lw=1.3, marker="o", ms=3,
+                gid=f"series-{k}")
+        tips[f"series-{k}"] = [f"{s['label']} · {runs[i]}: {y:.3g}" for i, y in pts]
+    ticks = list(range(0, len(runs), max(1, len(runs) // 6)))
+    ax.set_xticks(ticks, [runs[i][:10] for i in ticks])
+    ax.set_xlim(-0.3, max(len(runs) - 1, 1) + 0.3)
+    return svg(fig, tips)

@@ -1,16 +1,17 @@
 """What changed since the baseline run, each change judged by a statistical test.
 
 Every matched job (same ``job_key`` in both runs, both ``ok``) is tested for a
-change in variance, in bias and in error; every benchmark present in both
-pytest-benchmark files is tested for a change in speed. The tests share one
+change in variance, in bias and in error: the correctness of a run, which fails
+the night at once. Timings are not tested here: the rounds of one benchmark
+session are not independent samples of the machine's speed, so
+`reports.perf_history` judges them against the noise between sessions. The tests share one
 family-wise false-positive rate ``alpha`` through a Šidák correction over the
 number of tests made: a comparison of two runs that are statistically
 identical flags something with probability at most ``alpha`` (1% by default).
 
 A change is *significant* when its p-value is below the corrected level, and a
 *regression* when it is significant and in the worse direction (variance,
-|bias|, error or time up); a significant change the other way is an
-improvement.
+|bias| or error up); a significant change the other way is an improvement.
 """
 
 from __future__ import annotations
@@ -22,14 +23,15 @@ import numpy as np
 from scipy import stats
 
 from reports.images import RELATIVE_EPS
+from metrics.sidak import sidak_level
 
 
 @dataclass
 class Change:
-    """One tested quantity of one job or benchmark."""
+    """One tested quantity of one job."""
 
-    quantity: str   # variance | bias | error | throughput
-    subject: str    # what was compared (job label or benchmark name)
+    quantity: str   # variance | bias | mean | error | status | NaN/Inf
+    subject: str    # the job's label
     test: str       # the test's name
     old: float
     new: float
@@ -62,10 +64,10 @@ class Comparison:
 
 
 def sidak(changes: list[Change], alpha: float = 0.01) -> Comparison:
-    """Mark each change significant at the Šidák level ``1 - (1 - alpha)**(1/m)`` over the ``m``
+    """Mark each change significant at the Šidák level (`metrics.sidak.sidak_level`) over the ``m``
     statistical tests (deterministic checks have p = 0 or 1 and do not count in ``m``)."""
     m = sum(c.statistical for c in changes)
-    alpha_each = 1.0 - (1.0 - alpha) ** (1.0 / max(m, 1))
+    alpha_each = sidak_level(alpha, m)
     for c in changes:
         c.significant = bool(c.p < alpha_each)
     return Comparison(changes=changes, alpha=alpha, alpha_each=alpha_each)
@@ -128,22 +130,6 @@ def error_change(mean_old, mean_new, ref, mask, eps: float = RELATIVE_EPS) -> tu
     return float(e_old.mean()), float(e_new.mean()), float(w), float(p)
 
 
-def throughput_change(rounds_old, rounds_new) -> tuple[float, float, float, float]:
-    """Mann–Whitney U test on the benchmark rounds (seconds per round) of two benchmark runs.
-
-    Returns ``(median old, median new, U, p)``.
-    """
-    u, p = stats.mannwhitneyu(rounds_new, rounds_old, alternative="two-sided")
-    return float(np.median(rounds_old)), float(np.median(rounds_new)), float(u), float(p)
-
-
-def throughput_change_from_stats(old: dict, new: dict) -> tuple[float, float, float, float]:
-    """Welch's t-test from pytest-benchmark summary stats (mean, stddev, rounds) when rounds were not saved."""
-    t, p = stats.ttest_ind_from_stats(new["mean"], new["stddev"], new["rounds"],
-                                      old["mean"], old["stddev"], old["rounds"], equal_var=False)
-    return float(old["mean"]), float(new["mean"]), float(t), float(p) if math.isfinite(p) else 1.0
-
-
 def job_label(row) -> str:
     """A job's identity in words: scene · profile (or medium) · impl · strategy · spp."""
     material = row["profile"] if isinstance(row.get("profile"), str) else f"medium {row.get('medium')}"
@@ -192,28 +178,4 @@ def compare_results(old, new, load) -> list[Change]:
             base = ok_old.loc[row["job_key"]].copy()
             base["job_key"] = row["job_key"]
             out.extend(job_changes(base, row, load))
-    return out
-
-
-def benchmark_changes(old: dict, new: dict) -> list[Change]:
-    """Speed tests of every benchmark (by ``fullname``) in two pytest-benchmark JSON documents.
-
-    Mann–Whitney on the rounds when both files hold them (``--benchmark-save-data``),
-    Welch's t-test on the summary statistics otherwise.
-    """
-    before = {b["fullname"]: b["stats"] for b in old.get("benchmarks", [])}
-    out = []
-    for bench in new.get("benchmarks", []):
-        s_new, s_old = bench["stats"], before.get(bench["fullname"])
-        if s_old is None:
-            continue
-        if s_new.get("data") and s_old.get("data") and min(len(s_new["data"]), len(s_old["data"])) >= 2:
-            o, n, u, p = throughput_change(s_old["data"], s_new["data"])
-            test = "Mann–Whitney U on rounds (median s)"
-        elif s_new.get("rounds", 0) >= 2 and s_old.get("rounds", 0) >= 2:
-            o, n, u, p = throughput_change_from_stats(s_old, s_new)
-            test = "Welch t on round stats (mean s)"
-        else:
-            continue
-        out.append(Change("throughput", bench["fullname"], test, o, n, u, p, worse=n > o))
     return out

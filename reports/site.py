@@ -9,6 +9,7 @@ fetch, so the page opens from disk. The directory is built beside
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import shutil
@@ -18,22 +19,30 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import pandas as pd
+from markupsafe import Markup
 
+from bssrdf_api.errors import InputError
+from reference.strategy import Strategy
 from reports.benchmarks import load_benchmark_files
-from reports.html import esc, missing, section
-from reports.html.changes import banner, benchmarks_section, regressions_section
+from reports.html import missing
+from reports.html.calibration import calibration_section
+from reports.html.changes import banner, regressions_section
+from reports.html.claims import claims_report
+from reports.html.context import Group, ReportContext
 from reports.html.grid import colour_maps_js, groups, scene_data, scene_html, scene_js, select_rows
 from reports.html.history import history_section
 from reports.html.model_error import model_error_grids
+from reports.html.noise import noise_section
+from reports.html.performance import performance
 from reports.html.speed import speed_section
 from reports.html.tables import json_summary, metrics_table, peers_table, stability_table, summary_table
-from reports.images import colour_bar_png, load_job_images
-from reports.regression import Comparison, benchmark_changes, compare_results, sidak
-from bssrdf_api.errors import InputError
+from reports.html.templates import render
+from reports.images import COLOUR_MAPS, colour_bar_png, row_images
+from reports.perf_history import Rule
+from reports.regression import Comparison, compare_results, sidak
 from suites.store import Store
 
 STATIC = Path(__file__).with_name("static")
-PEER_PREFIXES = ("pbrt", "cycles", "appleseed")
 TALK_STRATEGIES = ("mis-uniform/mis/all", "mis-pbrt/mis/all")
 HISTORY_RUNS = 30
 
@@ -54,11 +63,6 @@ def normalise(results: pd.DataFrame) -> pd.DataFrame:
         if col in results:
             results[col] = results[col].map(_json_column)
     return results
-
-
-def _path(row, key):
-    v = row.get(key)
-    return v if isinstance(v, str) and v else None
 
 
 def resolve_baseline(store: Store, run: dict, baseline: str | None) -> str | None:
@@ -92,33 +96,13 @@ def commit_subjects(commits) -> dict:
     return out
 
 
-def compare(store: Store, results, baseline_id: str | None, bench_files, alpha: float) -> Comparison | None:
-    """Every statistical test of this run against the baseline run (and of the last two benchmark files)."""
+def compare(store: Store, results, baseline_id: str | None, alpha: float) -> Comparison | None:
+    """Every statistical test of this run against the baseline run (correctness; timings: `reports.perf_history`)."""
     if baseline_id is None:
         return None
     base = normalise(store.results(baseline_id))
-
-    def load(row):
-        return load_job_images(store.root, _path(row, "image_path"), _path(row, "exact_path"))
-
-    changes = compare_results(base, results, load)
-    if len(bench_files) >= 2:
-        changes += benchmark_changes(bench_files[-2][1], bench_files[-1][1])
+    changes = compare_results(base, results, functools.partial(row_images, store.root))
     return sidak(changes, alpha)
-
-
-def _header(run: dict, results, baseline_id: str | None, subjects: dict) -> str:
-    failed = int((results["status"] != "ok").sum())
-    commit = str(run.get("git_commit") or "")
-    machine = run.get("machine") or {}
-    bits = [f"suite <b>{esc(run['suite'])}</b>", f"run <b>{esc(run['run_id'])}</b>", f"status <b>{esc(run['status'])}</b>",
-            f"{esc(run.get('started_at'))} → {esc(run.get('ended_at') or '…')}",
-            f"commit <b>{esc(commit[:10])}</b>{' (dirty)' if run.get('git_dirty') else ''} {esc(subjects.get(commit, ''))}",
-            f"{len(results)} jobs, <span class='{'bad' if failed else 'good'}'>{failed} failed</span>",
-            f"machine {esc(machine.get('node', ''))} · {esc(machine.get('cpus', ''))} CPUs",
-            f"Mitsuba variant {esc(run.get('mitsuba_variant') or '—')} ({esc(run.get('mitsuba_variant_reason') or '')})",
-            f"baseline <b>{esc(baseline_id or 'none')}</b>"]
-    return '<p class="meta">' + " · ".join(bits) + "</p>"
 
 
 def default_fit_files(store_root: Path) -> list[Path]:
@@ -129,106 +113,141 @@ def default_fit_files(store_root: Path) -> list[Path]:
     return found
 
 
-def _fit_section(fit_files, first_index: int, alpha: float) -> tuple[str, dict]:
-    parts, scripts = [], {}
-    for path in fit_files:
+def fit_section(ctx: ReportContext) -> Markup:
+    """The profile-fit and model-error summaries as tables, with the per-scene maps of a model-error run."""
+    if not ctx.fit_files:
+        return missing("Not in this run.")
+    parts = []
+    for path in ctx.fit_files:
         try:
             doc = json.loads(Path(path).read_text())
         except (OSError, ValueError) as exc:
-            parts.append(f'<p class="bad">{esc(path)}: cannot be read ({esc(exc)})</p>')
+            parts.append({"path": path, "error": exc})
             continue
         grids = []
         if isinstance(doc, dict):
-            grids, more = model_error_grids(path, doc, first_index + len(scripts), alpha)
-            scripts.update(more)
-        parts.append(f"<h3>{esc(path)}</h3>{json_summary(doc)}{''.join(grids)}")
-    return "".join(parts), scripts
+            first = len(ctx.groups) + sum(len(p.get("grids", [])) for p in parts)  # after the run's grids
+            grids, scripts = model_error_grids(path, doc, first, ctx.alpha)
+            ctx.scripts.update(scripts)
+        parts.append({"path": path, "summary": json_summary(doc), "grids": grids})
+    return render("fit.html", parts=parts)
 
 
-def _stability_jobs(run: dict, results):
+def glance_section(ctx: ReportContext) -> Markup:
+    """Per grid, the most efficient unbiased row and the biased and failed rows."""
+    if not ctx.groups:
+        return missing("No jobs in this run.")
+    return summary_table([(g.index, g.title, g.rows) for g in ctx.groups])
+
+
+def grids_section(ctx: ReportContext) -> Markup:
+    """The comparison grids of the run's groups, each with its data script."""
+    grids = []
+    for g in ctx.groups:
+        data = scene_data(g.rows, ctx.store_root, ctx.alpha)
+        ctx.scripts[f"data/scene-{g.index}.js"] = scene_js(g.index, data)
+        grids.append(scene_html(g.index, g.key, g.rows, data))
+    return render("grids.html", grids=grids)
+
+
+def tables_section(ctx: ReportContext) -> Markup:
+    """The metrics table of each grid."""
+    return render("tables.html", tables=[(g, metrics_table(g.rows)) for g in ctx.groups])
+
+
+def speed_against_error(ctx: ReportContext) -> Markup:
+    """Convergence curves and TTUV bars per scene."""
+    body = speed_section([((g.key[0], " · ".join(k for k in g.key[1:] if k)), g.jobs, g.rows) for g in ctx.groups])
+    return body if body.strip() else missing("No convergence series in this run.")
+
+
+def stability_section(ctx: ReportContext) -> Markup:
+    """The hard cases: every job of a stability run, or the jobs that name a case."""
+    results = ctx.results
     has_case = results["params"].map(lambda p: isinstance(p, dict) and "case" in p)
-    return results if run["suite"] == "stability" else results[has_case]
+    jobs = results if ctx.run["suite"] == "stability" else results[has_case]
+    return stability_table(jobs) if len(jobs) else missing("Not in this run (suite stability).")
 
 
-def build_page(store: Store, run_id: str, baseline: str | None, benchmarks_dir, fit_files, alpha: float):
-    """The page's HTML, its data scripts ``{name: text}`` and the comparison against the baseline."""
+def is_peer(strategy) -> bool:
+    """True for a published renderer's estimator (`Strategy.biased_by_construction`); False for the
+    talk's strategies and for names that are not a strategy (``volpath``)."""
+    try:
+        return Strategy.parse(str(strategy)).biased_by_construction
+    except InputError:
+        return False
+
+
+def peers_section(ctx: ReportContext) -> Markup:
+    """The peers beside the talk's strategies, in the grids that hold a peer."""
+    peers = {}
+    for g in ctx.groups:
+        rows = [r for r in g.rows if is_peer(r["strategy"]) or r["strategy"] in TALK_STRATEGIES]
+        if any(is_peer(r["strategy"]) for r in rows):
+            peers[g.key[:2]] = rows
+    return peers_table(peers) if peers else missing("Not in this run (no pbrt, Cycles or appleseed strategies).")
+
+
+def failed_section(ctx: ReportContext) -> Markup | None:
+    """The failed jobs with their errors; no section when none failed."""
+    failed = ctx.results[ctx.results["status"] != "ok"]
+    return render("failed.html", jobs=[r for _, r in failed.iterrows()]) if len(failed) else None
+
+
+# The page's sections in order: (anchor, title, builder). A builder takes the `ReportContext` and
+# returns the section's HTML (`reports.html.templates.render`), or None to leave the section out;
+# ``{run[suite]}`` in a title is the run's suite. Adding a section is one line here.
+SECTIONS = [
+    ("claims", "Claims of the talk", claims_report),
+    ("glance", "At a glance", glance_section),
+    ("grids", "Comparison grids", grids_section),
+    ("tables", "Metrics per scene × strategy", tables_section),
+    ("speed", "Speed against error", speed_against_error),
+    ("calibration", "Calibration", lambda ctx: calibration_section(ctx.results)),
+    ("noise", "Where the noise comes from", lambda ctx: noise_section(ctx.results)),
+    ("fit", "Profile fit and model error", fit_section),
+    ("regressions", "Regressions", lambda ctx: regressions_section(ctx.comparison, ctx.baseline_id)),
+    ("stability", "Stability: the hard cases", stability_section),
+    ("peers", "Peer strategies", peers_section),
+    ("benchmarks", "Performance", performance),
+    ("history", "History of suite {run[suite]}", lambda ctx: history_section(ctx.history, ctx.subjects)),
+    ("failed", "Failed jobs", failed_section),
+]
+
+
+def report_context(store: Store, run_id: str, baseline: str | None, benchmarks_dir, fit_files,
+                   alpha: float, perf_rule: Rule = Rule()) -> ReportContext:
+    """Read the run, its baseline (tested against it) and its suite's history from ``store``."""
     run = store.run(run_id)
     results = normalise(store.results(run_id))
     baseline_id = resolve_baseline(store, run, baseline)
     if baseline_id is not None:
         store.run(baseline_id, field="--baseline")
     bench_files = load_benchmark_files(benchmarks_dir) if benchmarks_dir else []
-    comparison = compare(store, results, baseline_id, bench_files, alpha)
     history = [(r, normalise(store.results(r["run_id"]))) for r in reversed(store.runs(run["suite"])[:HISTORY_RUNS])]
-    subjects = commit_subjects([run.get("git_commit")] + [r.get("git_commit") for r, _ in history])
+    return ReportContext(
+        run=run, results=results,
+        groups=[Group(i, key, jobs, select_rows(jobs)) for i, (key, jobs) in enumerate(groups(results))],
+        baseline_id=baseline_id, comparison=compare(store, results, baseline_id, alpha),
+        bench_files=bench_files, history=history,
+        subjects=commit_subjects([run.get("git_commit")] + [r.get("git_commit") for r, _ in history]),
+        fit_files=fit_files, store_root=store.root, alpha=alpha, perf_rule=perf_rule)
 
-    scripts, grids, tables, speed_groups, glance = {"data/colour-maps.js": colour_maps_js()}, [], [], [], []
-    groups_list = groups(results)
-    for i, (key, jobs) in enumerate(groups_list):
-        rows = select_rows(jobs)
-        data = scene_data(rows, store.root, alpha)
-        scripts[f"data/scene-{i}.js"] = scene_js(i, data)
-        grids.append(scene_html(i, key, rows, data))
-        title = " · ".join(k for k in key if k)
-        tables.append(f'<h3><a href="#scene-{i}">{esc(title)}</a></h3>{metrics_table(rows)}')
-        glance.append((i, title, rows))
-        speed_groups.append(((key[0], " · ".join(k for k in key[1:] if k)), jobs, rows))
 
-    peers = {}
-    for key, jobs in groups_list:
-        rows = [r for r in select_rows(jobs) if str(r["strategy"]).startswith(PEER_PREFIXES) or r["strategy"] in TALK_STRATEGIES]
-        if any(str(r["strategy"]).startswith(PEER_PREFIXES) for r in rows):
-            peers[(key[0], key[1])] = rows
-    stab = _stability_jobs(run, results)
-    failed = results[results["status"] != "ok"]
-    fits, fit_scripts = _fit_section(fit_files, len(groups_list), alpha)
-    scripts.update(fit_scripts)
-
-    nav = ["glance", "grids", "tables", "speed", "fit", "regressions", "stability", "peers", "benchmarks", "history"]
-    body = [
-        banner(comparison, baseline_id),
-        _header(run, results, baseline_id, subjects),
-        section("glance", "At a glance", summary_table(glance) if glance else missing("No jobs in this run.")),
-        section("grids", "Comparison grids",
-                '<p class="dim">Rows: implementation · strategy (the most samples of each). Wheel: zoom, drag: pan '
-                '(synced over the grid), double-click or <kbd>r</kbd>: reset; click a panel or press <kbd>1</kbd>–<kbd>9</kbd>'
-                ' / <kbd>↑</kbd><kbd>↓</kbd> (row) and <kbd>←</kbd><kbd>→</kbd> (column) to flip the large view; '
-                'magenta: NaN or Inf.</p>' + ("".join(grids) or missing("No jobs in this run."))),
-        section("tables", "Metrics per scene × strategy",
-                '<p class="dim">★ best in its column for the scene (variance and TTUV: among rows with no detected bias). Bias: mean of (img − exact) with its 95% interval; '
-                'p: Šidák-corrected over pixel-channels; “biased” at family-wise α = 1%. relMSE ε = 1e-2. '
-                'TTUV = mean variance × seconds (lower is better).</p>' + "".join(tables)),
-        section("speed", "Speed against error", speed_section(speed_groups) or missing("No convergence series in this run.")),
-        section("fit", "Profile fit and model error",
-                (fits + '<p class="dim">Grid rows of implementation <code>mitsuba</code> compare the volumetric ground '
-                 'truth with the reference they are listed against.</p>') if fits else missing("Not in this run.")),
-        section("regressions", "Regressions", regressions_section(comparison, baseline_id)),
-        section("stability", "Stability: the hard cases",
-                stability_table(stab) if len(stab) else missing("Not in this run (suite stability).")),
-        section("peers", "Peer strategies", peers_table(peers) if peers else missing("Not in this run (no pbrt, Cycles or appleseed strategies).")),
-        section("benchmarks", "Benchmarks", benchmarks_section(bench_files, comparison)),
-        section("history", f"History of suite {run['suite']}", history_section(history, subjects)),
-    ]
-    if len(failed):
-        body.append(section("failed", f"Failed jobs ({len(failed)})", "<ul>" + "".join(
-            f'<li><code>{esc(r["job_key"])}</code>: {esc(r["error"])}</li>' for _, r in failed.iterrows()) + "</ul>"))
-    data_tags = "".join(f'<script src="{name}"></script>' for name in scripts)
-    html = (f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>bssrdf-bench · {esc(run["suite"])} · '
-            f'{esc(run_id)}</title><meta name="viewport" content="width=device-width">'
-            f'<link rel="stylesheet" href="static/report.css"></head><body>'
-            f'<header class="top"><h1>bssrdf-bench · {esc(run["suite"])}</h1><nav>'
-            + "".join(f'<a href="#{n}">{n}</a>' for n in nav) +
-            '</nav><div class="controls"><label for="exposure">exposure</label>'
-            '<input id="exposure" type="range" min="-10" max="10" step="0.1" value="0">'
-            '<span id="exposure-value">0.0</span> EV <kbd>e</kbd>/<kbd>E</kbd></div></header>'
-            f'<main>{"".join(body)}<p class="dim">written {esc(datetime.now(timezone.utc).isoformat(timespec="seconds"))} '
-            f'by bssrdf-bench report</p></main>'
-            f'<script src="static/report.js"></script>{data_tags}</body></html>')
-    return html, scripts, comparison
+def build_page(ctx: ReportContext) -> str:
+    """The page's HTML from every section of `SECTIONS` (their data scripts land in ``ctx.scripts``)."""
+    ctx.scripts["data/colour-maps.js"] = colour_maps_js()
+    sections = [(anchor, title.format(run=ctx.run), body) for anchor, title, build in SECTIONS
+                if (body := build(ctx)) is not None]
+    return render("page.html", run=ctx.run, sections=sections, scripts=list(ctx.scripts),
+                  banner=banner(ctx.comparison, ctx.baseline_id),
+                  header=render("header.html", run=ctx.run, results=ctx.results, baseline_id=ctx.baseline_id,
+                                subjects=ctx.subjects, failed=int((ctx.results["status"] != "ok").sum())),
+                  written=datetime.now(timezone.utc).isoformat(timespec="seconds"))
 
 
 def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, benchmarks_dir=".benchmarks",
-               fit_files=None, alpha: float = 0.01) -> tuple[Path, Comparison | None]:
+               fit_files=None, alpha: float = 0.01, perf_rule: Rule = Rule()) -> tuple[Path, Comparison | None]:
     """Write the report site; return ``(index.html, comparison or None)``.
 
     Parameters
@@ -248,6 +267,8 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
         ``bssrdf-bench model-error`` summary also shows its per-scene maps.
     alpha : float
         Family-wise false-positive rate of the regression tests and of the per-pixel bias maps.
+    perf_rule : reports.perf_history.Rule
+        How the benchmark sessions' timings are judged (the performance section).
     """
     out = check_report_dir(out_dir, store_path)
     store = Store(store_path, create=False)
@@ -255,7 +276,8 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
         run_id = resolve_run(store, run_id)
         if fit_files is None:
             fit_files = default_fit_files(store.root)
-        html, scripts, comparison = build_page(store, run_id, baseline, benchmarks_dir, fit_files, alpha)
+        ctx = report_context(store, run_id, baseline, benchmarks_dir, fit_files, alpha, perf_rule)
+        html = build_page(ctx)
     finally:
         store.close()
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -267,9 +289,9 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
         (tmp / "data").mkdir()
         for name in ("report.js", "report.css"):
             shutil.copyfile(STATIC / name, tmp / "static" / name)
-        for cmap in ("viridis", "rdbu"):
+        for cmap in COLOUR_MAPS:
             (tmp / "static" / f"cbar-{cmap}.png").write_bytes(colour_bar_png(cmap))
-        for name, text in scripts.items():
+        for name, text in ctx.scripts.items():
             (tmp / name).write_text(text, encoding="utf-8")
         (tmp / "index.html").write_text(html, encoding="utf-8")
         old = None
@@ -282,7 +304,7 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return out / "index.html", comparison
+    return out / "index.html", ctx.comparison
 
 
 REPORT_MARKER = ".bssrdf-report"

@@ -1,7 +1,11 @@
-"""Where jobs run: a local process pool, or Dask distributed. Both offer submit / wait_any / close.
+"""Where jobs run: a local process pool, or Dask distributed. Both offer submit / share / wait_any / close.
 
 Jobs are pure functions of their identity (seeds come from the job key), so
 the executor and the number of workers change only the time, never a number.
+Tasks take data, not paths: what a task needs from the client (a reference
+image) is handed over with `share`, and a task's result comes back to the
+client, which alone writes files; the workers need no file system in common
+with it.
 """
 
 from __future__ import annotations
@@ -14,6 +18,9 @@ import signal
 from concurrent.futures.process import BrokenProcessPool
 
 from bssrdf_api.errors import InputError
+from suites.versions import code_versions, version_difference
+
+WORKER_WAIT_S = 60  # how long a run waits for the first worker of a Dask cluster
 
 
 def cpu_count() -> int:
@@ -50,6 +57,15 @@ class LocalPool:
         return self._pool.submit(fn, *args)
 
     @staticmethod
+    def share(value):
+        """``value`` as a task argument: sent with each task (the pool's workers are this machine's)."""
+        return value
+
+    @staticmethod
+    def check_code(outcome: dict):
+        """Nothing to check: the pool's processes run this installation."""
+
+    @staticmethod
     def lost_worker(exc: BaseException) -> bool:
         """Whether a task failed because a worker process died (the pool is then broken)."""
         return isinstance(exc, BrokenProcessPool)
@@ -69,12 +85,20 @@ class LocalPool:
         return f"local pool, {self.workers} workers"
 
 
+def _value(value):
+    """A task whose result is ``value``: client data that Dask can recreate if a worker dies."""
+    return value
+
+
 class DaskPool:
     """Dask distributed: an existing scheduler at ``address``, or a new ``LocalCluster`` of ``local`` workers.
 
     Each Dask worker runs one job at a time with one ray-engine thread (give
-    workers ``--nthreads 1`` on a cluster). Workers must see the store's
-    directory at the same path (a shared file system) to write images there.
+    workers ``--nthreads 1`` on a cluster). Workers need the client's Python
+    packages, not its files. On connecting, the pool waits up to
+    `WORKER_WAIT_S` for a worker and refuses workers whose `code_versions`
+    differ from the client's (`InputError` on ``--scheduler``); a worker that
+    joins later is refused by `check_code` with its first outcome.
     """
 
     threads = 1
@@ -92,11 +116,42 @@ class DaskPool:
                 self._client = Client(address, timeout="30s")
             except (OSError, ValueError, TimeoutError) as exc:
                 raise InputError("--scheduler", f"cannot reach a Dask scheduler at {address!r} ({exc})") from None
+            try:
+                self._client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+            except TimeoutError:
+                self._client.close()
+                raise InputError("--scheduler", f"no worker joined the scheduler at {address!r} "
+                                                f"within {WORKER_WAIT_S} s") from None
             self.workers = sum(self._client.nthreads().values())
         self.address = self._client.scheduler.address
+        self._check_versions()
+
+    def _check_versions(self):
+        """Stop unless every worker runs the client's `code_versions` (results must be reproducible)."""
+        self._versions = code_versions()
+        for worker, theirs in sorted(self._client.run(code_versions, on_error="return").items()):
+            problem = (f"cannot report its versions ({type(theirs).__name__}: {theirs})"
+                       if isinstance(theirs, BaseException) else version_difference(theirs, self._versions))
+            if problem:
+                self.close()
+                raise InputError("--scheduler", f"worker {worker} runs other code: {problem}")
+
+    def check_code(self, outcome: dict):
+        """Stop the run (`InputError`) if ``outcome`` was computed with other code than the client's:
+        a worker that joined after the check (`suites.worker.computed_by`)."""
+        problem = version_difference(outcome.get("versions", self._versions), self._versions)
+        if problem:
+            raise InputError("--scheduler", f"worker {outcome['worker']} runs other code: {problem} "
+                                            "(it joined after the versions were checked)")
 
     def submit(self, fn, *args):
         return self._client.submit(fn, *args, pure=False)
+
+    def share(self, value):
+        """``value`` as a task argument: sent once, as a task of its own, for workers to fetch when their
+        tasks need it. Not `Client.scatter`: scattered data is lost for good with its worker, while a
+        task's result is recomputed elsewhere."""
+        return self._client.submit(_value, value, pure=False)
 
     def wait_any(self, futures):
         from distributed import wait

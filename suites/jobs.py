@@ -18,18 +18,9 @@ from dataclasses import dataclass, field
 from importlib import metadata
 
 from bssrdf_api.rng import rng_for
-from bssrdf_api.scene import Scene, load_scene, parse_scene
+from bssrdf_api.scene import Scene, load_scene
 
 SEED_BOUND = 2**31  # derived seeds fit a signed 32-bit int (Mitsuba takes uint32)
-
-
-def with_resolution(scene: Scene, resolution: tuple[int, int] | None) -> Scene:
-    """The scene with its camera's resolution replaced (None keeps it)."""
-    if resolution is None:
-        return scene
-    data = json.loads(json.dumps(scene.canonical))
-    data["camera"]["resolution"] = list(resolution)
-    return parse_scene(data, source=scene.source)
 
 
 def derive_seed(seed: int, identity: str) -> int:
@@ -107,7 +98,7 @@ class Job:
                 "reference_spp": self.reference_spp, "derived_seed": self.derived_seed}
 
     def load_scene(self) -> Scene:
-        return with_resolution(load_scene(self.scene_src or self.scene), self.resolution)
+        return load_scene(self.scene_src or self.scene).with_resolution(self.resolution)
 
     @property
     def reference(self) -> "Reference | None":

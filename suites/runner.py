@@ -2,12 +2,16 @@
 
 1. The suite expands to jobs (suites/suite.py); a resumed run keeps only the
    job keys the store does not have yet.
-2. Every reference image the jobs need (exact, ground truth) is computed once,
-   as a task of its own, into a content-addressed cache beside the store
-   (``cache/exact/…exr``); jobs that need it are submitted when it is there.
-3. Workers render, write the job's EXR (``images/RUN_ID/…exr``) and compute the
-   metrics (suites/worker.py); the parent process alone writes to SQLite, one
-   transaction per job, so a SIGKILL loses at most the jobs in flight.
+2. Every reference image the jobs need (exact, ground truth) is read from a
+   content-addressed cache beside the store (``cache/exact/…exr``), or else
+   computed once, as a task of its own, and cached when it comes back. The
+   jobs that need it are submitted with its channels as data (`pool.share`).
+3. Workers render and compute the metrics (suites/worker.py) and hand back the
+   image's channels; a task carries the text of the scene, profile or medium
+   files it reads, so workers need none of the client's files. The client
+   alone writes files: each result, as it arrives, becomes the job's EXR
+   (``images/RUN_ID/…exr``) and one SQLite transaction, so a SIGKILL loses at
+   most the jobs in flight, and memory holds only the results not yet written.
 
 A job's own errors are caught in the worker and recorded. A worker process
 that dies (a segfault, an abort in a native library, the OOM killer) breaks a
@@ -23,21 +27,22 @@ import platform
 import secrets
 import subprocess
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
 
 from tqdm import tqdm
 
-from bssrdf_api.exr import readable_exr
 from bssrdf_api.errors import InputError
-from suites.executors import cpu_count
+from bssrdf_api.exr import read_exr, readable_exr, write_exr
 from bssrdf_api.registry import GROUND_TRUTH
+from suites.executors import cpu_count
 from suites.jobs import Job, Reference
 from suites.store import Store
 from suites.suite import Suite
-from suites.worker import describe_error, failed_outcome, reference_content, run_job, run_reference
+from suites.worker import (compute_reference, describe_error, failed_outcome, input_files, reference_content,
+                           run_job)
 
 MAX_LOSSES = 2  # a task in flight when a worker dies is resubmitted this many times, then recorded as failed
 VERSIONED_PACKAGES = ("bssrdf-bench", "numpy", "scipy", "embreex", "mitsuba", "drjit", "OpenEXR", "scikit-image",
@@ -137,86 +142,161 @@ def run_suite(suite: Suite, store: Store, pool, resume: str | None = None, progr
     return RunSummary(run_id, run["jobs"], run["failed"], store.path)
 
 
-def _execute(pending: list[Job], store: Store, pool, run_id: str, progress: bool):
-    root = store.root
-    ref_paths: dict[Reference, str] = {}
-    ref_errors: dict[Reference, str] = {}
-    for job in pending:
-        ref = job.reference
-        if ref is not None and ref not in ref_paths and ref not in ref_errors:
-            try:
-                ref_paths[ref] = f"cache/{ref.cache_name(reference_content(ref))}"
-            except Exception as exc:  # noqa: BLE001 - every job needing it is recorded as failed
-                ref_errors[ref] = f"reference {ref.identity}: {describe_error(exc)}"
+def file_sha256(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
-    bar = tqdm(total=len(pending), desc=f"run {run_id}", unit="job", disable=not (progress and sys.stderr.isatty()))
 
-    def record(job: Job, outcome: dict):
+@dataclass(eq=False)
+class _ReferenceImage:
+    """A reference image that jobs need: its place in the cache and the jobs waiting for it."""
+
+    ref: Reference
+    path: str | None = None  # in the cache, relative to the store's directory
+    error: str | None = None  # why it cannot be had: every job needing it is recorded as failed
+    sha256: str | None = None
+    data: object = None  # its channels, shared with the pool, while the jobs are submitted
+    waiting: list[Job] = field(default_factory=list)
+
+
+@dataclass
+class _Task:
+    item: object  # a _ReferenceImage, or (Job, _ReferenceImage | None)
+    fn: object
+    args: tuple
+    losses: int = 0  # how many times a dying worker took it down
+
+
+class _Tasks:
+    """The tasks in flight on a pool, yielded as they complete; on a local pool, those that a dying
+    worker took down are resubmitted to a fresh pool, up to `MAX_LOSSES` times each."""
+
+    def __init__(self, pool):
+        self.pool = pool
+        self._flight: dict = {}  # future -> _Task
+        self._unsent: list[_Task] = []  # submitted while the pool was broken
+
+    def submit(self, item, fn, *args):
+        self._send(_Task(item, fn, args))
+
+    def _send(self, task: _Task):
+        try:
+            self._flight[self.pool.submit(task.fn, *task.args)] = task
+        except Exception as exc:  # noqa: BLE001 - a broken local pool refuses tasks: the fresh one takes them
+            if not self.pool.lost_worker(exc):
+                raise
+            self._unsent.append(task)
+
+    def completed(self):
+        """``(item, outcome)`` for every task, in the order they finish, including tasks submitted meanwhile."""
+        while self._flight or self._unsent:
+            lost: list[_Task] = []
+            done = self._drain(self.pool.wait_any(list(self._flight)), lost)
+            if lost or self._unsent:  # the pool is broken: its other futures fail at once; a fresh pool redoes them
+                done += self._drain(list(self._flight), lost)
+                self._restart(lost + self._unsent)
+            yield from done
+
+    def _drain(self, futures, lost: list) -> list:
+        return [pair for future in futures for pair in self._outcome(self._flight.pop(future), future, lost)]
+
+    def _restart(self, tasks: list[_Task]):
+        self.pool.restart()
+        self._unsent = []
+        tqdm.write(f"a worker died; restarted the pool and resubmitted {len(tasks)} tasks", file=sys.stderr)
+        for task in tasks:
+            self._send(task)
+
+    def _outcome(self, task: _Task, future, lost: list):
+        try:
+            yield task.item, future.result()
+        except Exception as exc:  # noqa: BLE001 - a worker died: the pool's error, not the task's
+            if self.pool.lost_worker(exc) and task.losses < MAX_LOSSES:
+                task.losses += 1
+                lost.append(task)
+            else:
+                yield task.item, failed_outcome(f"worker lost: {describe_error(exc)}")
+
+
+class _Recorder:
+    """Writes each job's image and its row as its outcome arrives: one transaction per job."""
+
+    def __init__(self, store: Store, run_id: str, bar: tqdm):
+        self.store, self.run_id, self.bar = store, run_id, bar
+
+    def record(self, job: Job, outcome: dict, reference: _ReferenceImage | None):
         ok = outcome["status"] == "ok"
-        ref = job.reference
+        path = image_path(self.run_id, job) if ok else None
+        if ok:
+            write_exr(self.store.root / path, outcome["channels"], outcome["metadata"])
         row = {"job_key": job.key, "scene": job.scene, "profile": job.profile, "medium": job.medium,
                "impl": job.impl, "strategy": job.strategy or "volpath", "spp": job.spp, "seed": job.seed,
-               "params": job.params, **{k: outcome.get(k) for k in ("status", "error", "seconds", "probe_rays",
-                                                                      "image_sha256", "exact_sha256", "warnings",
-                                                                      "finished_at")},
-               "image_path": image_path(run_id, job) if ok else None,
-               "exact_path": ref_paths.get(ref) if ok and ref is not None else None}
-        store.add_job(run_id, row, outcome.get("metrics", {}))
-        bar.update()
+               "params": job.params, **{k: outcome[k] for k in ("status", "error", "seconds", "probe_rays",
+                                                                 "warnings", "finished_at")},
+               "image_path": path, "image_sha256": file_sha256(self.store.root / path) if ok else None,
+               "exact_path": reference.path if ok and reference else None,
+               "exact_sha256": reference.sha256 if ok and reference else None}
+        self.store.add_job(self.run_id, row, outcome["metrics"])
+        self.bar.update()
         if not ok:
-            bar.write(f"failed: {job.key}: {outcome['error']}", file=sys.stderr)
+            self.bar.write(f"failed: {job.key}: {outcome['error']}", file=sys.stderr)
 
-    futures: dict = {}  # future -> ("ref", Reference) | ("job", Job)
-    waiting: dict[Reference, list[Job]] = {}
-    losses: dict = {}  # item -> how many times a dying worker took it down
 
-    def submit(kind: str, item):
-        if kind == "ref":
-            futures[pool.submit(run_reference, item, str(root / ref_paths[item]))] = ("ref", item)
-            return
-        ref = item.reference
-        ref_abs = None if ref is None else str(root / ref_paths[ref])
-        futures[pool.submit(run_job, item, str(root / image_path(run_id, item)), ref_abs, pool.threads)] = ("job", item)
-
-    def finish(kind: str, item, future, retry: list):
+def _reference_images(pending: list[Job], root: Path, pool, tasks: _Tasks) -> dict[Reference, _ReferenceImage]:
+    """Every reference the jobs need: read from the cache and shared, or submitted to be computed."""
+    images: dict[Reference, _ReferenceImage] = {}
+    for ref in dict.fromkeys(job.reference for job in pending if job.reference is not None):
+        images[ref] = image = _ReferenceImage(ref)
         try:
-            outcome = future.result()
-        except Exception as exc:  # noqa: BLE001 - a worker died: the pool's error, not the job's
-            if pool.lost_worker(exc) and losses.get(item, 0) < MAX_LOSSES:
-                losses[item] = losses.get(item, 0) + 1
-                retry.append((kind, item))
-                return
-            outcome = failed_outcome(f"worker lost: {describe_error(exc)}")
-        if kind == "job":
-            record(item, outcome)
-        elif outcome["status"] == "ok":
-            for job in waiting.pop(item):
-                submit("job", job)
+            image.path = f"cache/{ref.cache_name(reference_content(ref))}"
+        except Exception as exc:  # noqa: BLE001 - every job needing it is recorded as failed
+            image.error = f"reference {ref.identity}: {describe_error(exc)}"
+            continue
+        if readable_exr(root / image.path):  # else missing or damaged: computed again (written atomically)
+            image.sha256 = file_sha256(root / image.path)
+            image.data = pool.share(read_exr(root / image.path)[0])
         else:
-            for job in waiting.pop(item):
-                record(job, failed_outcome(outcome["error"]))
+            tasks.submit(image, compute_reference, ref, input_files(ref))
+    return images
 
-    for ref, rel in ref_paths.items():
-        if not readable_exr(root / rel):  # missing, or damaged: rendered again (written atomically)
-            submit("ref", ref)
-            waiting[ref] = []
+
+def _dispatch(job: Job, image: _ReferenceImage | None, tasks: _Tasks, recorder: _Recorder):
+    """Submit a job whose reference is at hand, record one whose reference failed, or let it wait."""
+    if image is not None and image.error is not None:
+        recorder.record(job, failed_outcome(image.error), image)
+    elif image is None or image.data is not None:
+        tasks.submit((job, image), run_job, job, input_files(job), None if image is None else image.data,
+                     tasks.pool.threads)
+    else:
+        image.waiting.append(job)
+
+
+def _reference_done(image: _ReferenceImage, outcome: dict, root: Path, tasks: _Tasks, recorder: _Recorder):
+    """Cache a computed reference and submit the jobs waiting for it (or record them as failed)."""
+    if outcome["status"] == "ok":
+        write_exr(root / image.path, outcome["channels"], outcome["metadata"])
+        image.sha256 = file_sha256(root / image.path)
+        image.data = tasks.pool.share(outcome["channels"])
+    else:
+        image.error = outcome["error"]
+    for job in image.waiting:
+        _dispatch(job, image, tasks, recorder)
+    image.waiting, image.data = [], None  # the submitted tasks hold the data now
+
+
+def _execute(pending: list[Job], store: Store, pool, run_id: str, progress: bool):
+    """Submit the references and the jobs, and record every job as its outcome arrives."""
+    bar = tqdm(total=len(pending), desc=f"run {run_id}", unit="job", disable=not (progress and sys.stderr.isatty()))
+    recorder, tasks = _Recorder(store, run_id, bar), _Tasks(pool)
+    images = _reference_images(pending, store.root, pool, tasks)
     for job in pending:
-        ref = job.reference
-        if ref in ref_errors:
-            record(job, failed_outcome(ref_errors[ref]))
-        elif ref in waiting:
-            waiting[ref].append(job)
+        _dispatch(job, images.get(job.reference), tasks, recorder)
+    for image in images.values():
+        image.data = None  # the submitted tasks hold the data now
+    for item, outcome in tasks.completed():
+        pool.check_code(outcome)  # a worker that joined a cluster late, with other code, stops the run
+        if isinstance(item, _ReferenceImage):
+            _reference_done(item, outcome, store.root, tasks, recorder)
         else:
-            submit("job", job)
-    while futures:
-        retry: list = []
-        for future in pool.wait_any(list(futures)):
-            finish(*futures.pop(future), future, retry)
-        if retry:  # the pool is broken: its other futures fail at once; then a fresh pool redoes them
-            for future in list(futures):
-                finish(*futures.pop(future), future, retry)
-            pool.restart()
-            bar.write(f"a worker died; restarted the pool and resubmitted {len(retry)} tasks", file=sys.stderr)
-            for kind, item in retry:
-                submit(kind, item)
+            job, image = item
+            recorder.record(job, outcome, image)
     bar.close()

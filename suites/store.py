@@ -9,6 +9,12 @@ referenced by a path relative to the store's directory and their SHA-256.
 
 A file that is not SQLite, is corrupt, or is an SQLite database of something
 else is refused with `InputError` and left untouched.
+
+Metric names are data: any name a worker writes becomes a column. One column
+is derived when results are read, so that a resumed run stays right: the
+run-level ``bias_p_run``, Holm's adjustment of the jobs' ``bias_p_sidak`` over
+the run's compared jobs whose variance is not judged infinite, and
+``bias_detected = bias_p_run < RUN_ALPHA`` (docs/statistics.md).
 """
 
 from __future__ import annotations
@@ -19,14 +25,15 @@ import sqlite3
 from datetime import datetime, timezone
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
-from reports.metrics import METRIC_NAMES
 from bssrdf_api.errors import InputError
 
 APPLICATION_ID = 0x42535344  # "BSSD": marks an SQLite file as a bssrdf-bench store
 BUSY_TIMEOUT_MS = 60_000
 SQLITE_MAGIC = b"SQLite format 3\x00"
+RUN_ALPHA = 0.01  # family-wise false-positive rate of a run's bias verdicts
 
 SCHEMA = {
     "runs": """CREATE TABLE IF NOT EXISTS runs (
@@ -183,20 +190,23 @@ class Store:
     def job_keys(self, run_id: str) -> set[str]:
         return {r["job_key"] for r in self._query("SELECT job_key FROM jobs WHERE run_id = ?", (run_id,))}
 
-    def results(self, run_id: str) -> pd.DataFrame:
-        """One row per job, ordered by ``job_key``: the job columns and one column per metric."""
+    def results(self, run_id: str, metric_names=()) -> pd.DataFrame:
+        """One row per job, ordered by ``job_key``: the job columns and one column per metric
+        (in the order first written, `metric_names` first and present even when no job has them),
+        with the run-level ``bias_p_run`` and ``bias_detected`` (`run_verdicts`)."""
         self.run(run_id)
         jobs = pd.DataFrame([dict(r) for r in self._query(
             "SELECT * FROM jobs WHERE run_id = ? ORDER BY job_key", (run_id,))], columns=list(JOB_COLUMNS))
         values = pd.DataFrame([dict(r) for r in self._query(
-            "SELECT job_key, name, value FROM metrics WHERE run_id = ?", (run_id,))],
+            "SELECT job_key, name, value FROM metrics WHERE run_id = ? ORDER BY rowid", (run_id,))],
             columns=["job_key", "name", "value"])
         wide = values.pivot(index="job_key", columns="name", values="value") if len(values) else pd.DataFrame()
-        names = list(METRIC_NAMES) + sorted(set(wide.columns) - set(METRIC_NAMES))
-        wide = wide.reindex(columns=names).astype(float)
+        names = list(dict.fromkeys([*metric_names, *values["name"]]))
+        wide = run_verdicts(wide.reindex(columns=names).astype(float))
         out = jobs.merge(wide, left_on="job_key", right_index=True, how="left", suffixes=("_job", ""))
         # the job's own seconds fill the metric for failed jobs, which have no metrics
-        out["seconds"] = out["seconds"].fillna(out.pop("seconds_job").astype(float))
+        if "seconds_job" in out:
+            out["seconds"] = out["seconds"].fillna(out.pop("seconds_job").astype(float))
         return out.reset_index(drop=True)
 
     def _query(self, sql: str, params=()) -> list[sqlite3.Row]:
@@ -205,6 +215,31 @@ class Store:
             return self._db.execute(sql, params).fetchall()
         except sqlite3.DatabaseError as exc:
             raise InputError("--store", f"{self.path} cannot be read ({exc})") from None
+
+
+def holm(p: np.ndarray) -> np.ndarray:
+    """Holm's step-down adjusted p-values (Holm 1979): family-wise error control for any dependence."""
+    p = np.asarray(p, dtype=np.float64)
+    order = np.argsort(p)
+    m = len(p)
+    adjusted = np.minimum(1.0, np.maximum.accumulate((m - np.arange(m)) * p[order]))
+    out = np.empty(m)
+    out[order] = adjusted
+    return out
+
+
+def run_verdicts(metrics: pd.DataFrame, alpha: float = RUN_ALPHA) -> pd.DataFrame:
+    """Add ``bias_p_run`` (Holm over the jobs with a finite ``bias_p_sidak`` whose ``variance_finite``
+    is not 0) and ``bias_detected = bias_p_run < alpha`` (NaN: not tested or not testable)."""
+    if "bias_p_sidak" not in metrics.columns:
+        return metrics
+    out = metrics.copy()
+    finite = out["variance_finite"] if "variance_finite" in out.columns else pd.Series(np.nan, out.index)
+    tested = out["bias_p_sidak"].notna() & (finite != 0)
+    out["bias_p_run"] = np.nan
+    out.loc[tested, "bias_p_run"] = holm(out.loc[tested, "bias_p_sidak"].to_numpy())
+    out["bias_detected"] = np.where(tested, (out["bias_p_run"] < alpha).astype(float), np.nan)
+    return out
 
 
 def _check_file(path: Path):

@@ -1,15 +1,22 @@
-"""What a worker process does: render a job or a reference image, write its EXR, compute metrics.
+"""What a worker process does: render a job or a reference image and compute the job's metrics.
 
-These functions run on any executor (a local process, a Dask worker); they
-never touch the store. They catch every error and hand it back as an
-outcome, so that one failing job is recorded and the others go on.
+These functions run on any executor (a local process, a Dask worker on
+another machine). They read no file of the client's and write none: they
+hand back what they computed (the EXR channels as stored, the metrics, the
+timings) and the client writes the store, the images and the cache. They
+catch every error and hand it back as an outcome, so that one failing job is
+recorded and the others go on.
 """
 
 from __future__ import annotations
 
-import hashlib
+import contextlib
+import dataclasses
 import math
+import os
+import platform
 import sys
+import tempfile
 import time
 import traceback
 from datetime import datetime, timezone
@@ -18,20 +25,21 @@ from pathlib import Path
 import numpy as np
 
 from bssrdf_api.registry import GROUND_TRUTH, implementation
-from bssrdf_api.exr import read_exr, readable_exr, split_channels, write_exr
+from bssrdf_api.contract import render_checked
+from bssrdf_api.exr import split_channels
 from reference.profile import parse_profile
 from reference.strategy import Strategy
-from reports.metrics import job_metrics
-from suites.jobs import Job, Reference, with_resolution
+from metrics.job import job_metrics
+from suites.jobs import Job, Reference
+from suites.versions import code_versions
 from bssrdf_api.scene import load_scene
+
+
+INPUT_FIELDS = ("scene_src", "profile_src", "medium_src")  # the files a job or a reference may read
 
 
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
-
-
-def file_sha256(path: str | Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def describe_error(exc: BaseException) -> str:
@@ -41,6 +49,19 @@ def describe_error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{where}"
 
 
+def computed_by() -> dict:
+    """Which worker computed an outcome (its Dask address, or the host and process) and with which
+    code (`suites.versions.code_versions`), for the client to check."""
+    worker = f"{platform.node()} process {os.getpid()}"
+    if "distributed" in sys.modules:  # a Dask worker has imported it; a pool process need not
+        from distributed import get_worker
+        try:
+            worker = get_worker().address
+        except ValueError:  # not in a Dask worker
+            pass
+    return {"worker": worker, "versions": code_versions()}
+
+
 def _medium(spec_or_path: str):
     from impl_mitsuba.medium import parse_medium
     return parse_medium(spec_or_path)
@@ -48,7 +69,7 @@ def _medium(spec_or_path: str):
 
 def reference_content(ref: Reference) -> str:
     """What a reference image depends on: the scene's digest and the profile's spec or the medium."""
-    scene = with_resolution(load_scene(ref.scene_src or ref.scene), ref.resolution)
+    scene = load_scene(ref.scene_src or ref.scene).with_resolution(ref.resolution)
     if ref.kind == "exact":
         return f"{scene.digest}|{parse_profile(ref.profile_src or ref.profile).spec}"
     medium = _medium(ref.medium_src or ref.medium)
@@ -65,72 +86,117 @@ def render_job(job: Job, threads: int | None = None):
     profile = parse_profile(job.profile_src or job.profile)
     strategy = Strategy.parse(job.strategy)
     impl = implementation(job.impl, field="implementations")
-    return impl.render(scene, profile, strategy, job.spp, job.derived_seed, threads=threads)
+    return render_checked(job.impl, impl, scene, profile, strategy, job.spp, job.derived_seed, threads)
 
 
-def read_reference(path: str | Path) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
-    """A cached reference EXR: mean (H, W, 3), variance (or None for an exact image), mask (H, W)."""
-    return split_channels(read_exr(path)[0])
+def input_files(item: Job | Reference) -> dict[str, str]:
+    """The text of the files ``item`` reads (scene, profile or medium TOML), by field, read where the
+    suite was loaded, to travel with its task. A file that cannot be read is left out: the task then
+    fails on it and names it."""
+    texts = {}
+    for name in INPUT_FIELDS:
+        path = getattr(item, name)
+        try:
+            texts[name] = Path(path).read_text() if path and Path(path).is_file() else None
+        except (OSError, UnicodeDecodeError):
+            texts[name] = None
+    return {name: text for name, text in texts.items() if text is not None}
 
 
-def run_reference(ref: Reference, path: str) -> dict:
-    """Compute a reference image into the cache at ``path`` (unless a readable one is there)."""
-    start = time.perf_counter()
-    try:
-        if not readable_exr(path):
-            scene = with_resolution(load_scene(ref.scene_src or ref.scene), ref.resolution)
-            meta = {"kind": ref.kind, "identity": ref.identity, "scene_digest": scene.digest}
-            if ref.kind == "exact":
-                from reference.exact import exact_image
-                mean, mask = exact_image(scene, parse_profile(ref.profile_src or ref.profile))
-                channels = {c: mean[..., i] for i, c in enumerate("RGB")}
-                channels["mask"] = np.asarray(mask, dtype=np.float32)
-            else:
-                from impl_mitsuba.ground_truth import render_ground_truth
-                result = render_ground_truth(scene, _medium(ref.medium_src or ref.medium), ref.spp,
-                                             ref.derived_seed, cache_dir=None)  # cached here, beside the store
-                channels = result.channels()
-                meta.update(spp=ref.spp, seed=ref.derived_seed, warnings=list(result.warnings))
-            write_exr(path, channels, meta)
-        return {"status": "ok", "error": None, "seconds": time.perf_counter() - start}
-    except Exception as exc:  # noqa: BLE001 - recorded with every job that needs this reference
-        return {"status": "failed", "error": f"reference {ref.identity}: {describe_error(exc)}",
-                "seconds": time.perf_counter() - start}
+@contextlib.contextmanager
+def local_inputs(item: Job | Reference, inputs: dict[str, str]):
+    """``item`` reading its input files from copies of ``inputs`` in a temporary folder of this process
+    (removed on exit); the identity, the key and the seed do not depend on where the files are."""
+    if not inputs:
+        yield item
+        return
+    with tempfile.TemporaryDirectory(prefix="bssrdf-bench-inputs-") as folder:
+        local = {}
+        for name, text in inputs.items():
+            path = Path(folder, name, Path(getattr(item, name)).name)
+            path.parent.mkdir()
+            path.write_text(text)
+            local[name] = str(path)
+        yield dataclasses.replace(item, **local)
 
 
-def run_job(job: Job, image_path: str, reference_path: str | None, threads: int | None = None) -> dict:
-    """Render one job, write its EXR (atomically) and return its outcome with metrics.
+def stored(channels: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The channels as an EXR stores them (float32, contiguous): what travels to the client, and what
+    a job compares with, whether its reference was just computed or read from the cache."""
+    return {name: np.ascontiguousarray(a, dtype=np.float32) for name, a in channels.items()}
+
+
+def compute_reference(ref: Reference, inputs: dict[str, str]) -> dict:
+    """Compute a reference image (exact, or a ground truth) for the client to cache; ``inputs`` are
+    its `input_files`.
 
     Returns
     -------
     dict
-        ``status`` ('ok' | 'failed'), ``error``, ``seconds``, ``probe_rays``,
-        ``image_sha256``, ``exact_sha256``, ``warnings``, ``metrics``, ``finished_at``.
+        ``status`` ('ok' | 'failed'), ``error``, ``seconds``, `computed_by`, and when ok
+        ``channels`` (`stored`) and ``metadata`` (for the EXR header).
     """
     start = time.perf_counter()
     try:
-        result = render_job(job, threads)
+        with local_inputs(ref, inputs) as local:
+            return _reference_outcome(local, start)
+    except Exception as exc:  # noqa: BLE001 - recorded with every job that needs this reference
+        return {"status": "failed", "error": f"reference {ref.identity}: {describe_error(exc)}",
+                "seconds": time.perf_counter() - start, **computed_by()}
+
+
+def _reference_outcome(ref: Reference, start: float) -> dict:
+    scene = load_scene(ref.scene_src or ref.scene).with_resolution(ref.resolution)
+    meta = {"kind": ref.kind, "identity": ref.identity, "scene_digest": scene.digest}
+    if ref.kind == "exact":
+        from reference.exact import exact_image
+        mean, mask = exact_image(scene, parse_profile(ref.profile_src or ref.profile))
+        channels = {c: mean[..., i] for i, c in enumerate("RGB")}
+        channels["mask"] = np.asarray(mask, dtype=np.float32)
+    else:
+        from impl_mitsuba.ground_truth import render_ground_truth
+        result = render_ground_truth(scene, _medium(ref.medium_src or ref.medium), ref.spp,
+                                     ref.derived_seed, cache_dir=None)  # the client caches it
+        channels = result.channels()
+        meta.update(spp=ref.spp, seed=ref.derived_seed, warnings=list(result.warnings))
+    return {"status": "ok", "error": None, "seconds": time.perf_counter() - start,
+            "channels": stored(channels), "metadata": meta, **computed_by()}
+
+
+def run_job(job: Job, inputs: dict[str, str], reference: dict[str, np.ndarray] | None,
+            threads: int | None = None) -> dict:
+    """Render one job and compute its metrics against ``reference`` (the `stored` channels of its
+    reference image, or None); ``inputs`` are its `input_files`.
+
+    Returns
+    -------
+    dict
+        ``status`` ('ok' | 'failed'), ``error``, ``seconds``, ``probe_rays``, ``warnings``,
+        ``metrics``, ``finished_at``, `computed_by`, and when ok ``channels`` (every channel of
+        `RenderResult.channels`, `stored`) and ``metadata`` (for the EXR header).
+    """
+    start = time.perf_counter()
+    try:
+        with local_inputs(job, inputs) as local:
+            result = render_job(local, threads)
         meta = {"job_key": job.key, "impl": job.impl, "scene": job.scene, "profile": job.profile,
                 "strategy": job.strategy, "medium": job.medium, "spp": job.spp, "seed": job.derived_seed,
-                "python": sys.version.split()[0]}
-        write_exr(image_path, result.channels(), meta)
+                "python": sys.version.split()[0], **result.metadata()}
         ref_mean = ref_var = None
         mask = np.asarray(result.mask, dtype=bool)
-        exact_sha = None
-        if reference_path is not None:
-            ref_mean, ref_var, ref_mask = read_reference(reference_path)
+        if reference is not None:
+            ref_mean, ref_var, ref_mask = split_channels(reference)
             if ref_mean.shape != result.mean.shape:
                 raise ValueError(f"reference is {ref_mean.shape}, image is {result.mean.shape}")
             mask = mask & ref_mask
-            exact_sha = file_sha256(reference_path)
         metrics = job_metrics(result, ref_mean, mask, ref_var)
         return {"status": "ok", "error": None, "seconds": float(result.seconds), "probe_rays": int(result.probe_rays),
-                "image_sha256": file_sha256(image_path), "exact_sha256": exact_sha,
-                "warnings": list(result.warnings), "metrics": metrics, "finished_at": _now()}
+                "warnings": list(result.warnings), "metrics": metrics, "finished_at": _now(),
+                "channels": stored(result.channels()), "metadata": meta, **computed_by()}
     except Exception as exc:  # noqa: BLE001 - a failing job is recorded, the others go on
-        return failed_outcome(describe_error(exc), time.perf_counter() - start)
+        return {**failed_outcome(describe_error(exc), time.perf_counter() - start), **computed_by()}
 
 
 def failed_outcome(error: str, seconds: float = math.nan) -> dict:
-    return {"status": "failed", "error": error, "seconds": seconds, "probe_rays": None, "image_sha256": None,
-            "exact_sha256": None, "warnings": [], "metrics": {}, "finished_at": _now()}
+    return {"status": "failed", "error": error, "seconds": seconds, "probe_rays": None, "warnings": [],
+            "metrics": {}, "finished_at": _now()}

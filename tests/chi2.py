@@ -2,7 +2,8 @@
 
 Expected counts come from integrating the density over each bin (never from
 the CDF that the warp inverts); bins with fewer than 5 expected samples are
-pooled together; the p-value is compared with a Šidák-corrected level.
+pooled together; the p-value is compared with a Šidák-corrected level
+(`metrics.sidak.sidak_level`).
 """
 
 from __future__ import annotations
@@ -11,11 +12,6 @@ import numpy as np
 from scipy import integrate, stats
 
 MIN_EXPECTED = 5.0
-
-
-def sidak(alpha: float, tests: int) -> float:
-    """The per-test level that keeps the family-wise false-positive rate at `alpha`."""
-    return 1.0 - (1.0 - alpha) ** (1.0 / tests)
 
 
 def binned_probabilities(density, edges) -> np.ndarray:

@@ -22,3 +22,13 @@ up = [0.0, 1.0, 0.0]
 width = 2.4
 resolution = [{resolution}, {resolution}]
 '''
+
+
+def builtin_at_resolution(folder, name: str, pixels: int):
+    """A scene file in `folder`: the built-in scene `name` at `pixels` x `pixels` (an outside program's view)."""
+    from importlib import resources
+
+    path = folder / f"{name}{pixels}.toml"
+    text = resources.files("bssrdf_api").joinpath(f"scenes/{name}.toml").read_text()
+    path.write_text(text.replace("resolution = [64, 64]", f"resolution = [{pixels}, {pixels}]"))
+    return path

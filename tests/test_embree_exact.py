@@ -21,6 +21,7 @@ from reference.exact import exact_value
 from reference.profile import parse_profile
 from reference.strategy import Strategy
 from bssrdf_api.scene import load_scene
+from metrics.sidak import sidak_level
 
 ALPHA = 1e-3
 SPP = 1 << 17
@@ -60,7 +61,7 @@ def z_scores() -> np.ndarray:
 def rejects(z: np.ndarray) -> bool:
     """Two-sided z-tests, Šidák-corrected over every finite z, at family-wise level ALPHA."""
     z = z[np.isfinite(z)]
-    level = 1.0 - (1.0 - ALPHA) ** (1.0 / z.size)
+    level = sidak_level(ALPHA, z.size)
     return bool(np.min(2.0 * stats.norm.sf(np.abs(z))) < level)
 
 

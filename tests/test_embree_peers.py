@@ -13,12 +13,10 @@ axis weight, lobe choice or hit weight of a few percent fails the agreements.
 
 from __future__ import annotations
 
-import json
 from functools import lru_cache
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from impl_numpy.peers import PEER_MODULES
 from impl_numpy.probes import sample_probes
@@ -29,7 +27,7 @@ from reference.render import estimate_point as reference_point
 from reference.strategy import PEERS, Strategy
 from bssrdf_api.errors import InputError
 from bssrdf_api.scene import load_scene, parse_scene
-from tests.chi2 import sidak
+from metrics.sidak import sidak_z
 
 SAMPLES = 100_000
 DETECTION_SAMPLES = 200_000
@@ -39,7 +37,7 @@ AGREEMENTS = [(peer, scene, profile) for peer in PEERS for scene in POINTS for p
 EXACT = [(peer, scene) for peer in PEERS for scene in POINTS]
 DETECTIONS = 3
 TESTS = 3 * (len(AGREEMENTS) + len(EXACT) + DETECTIONS)  # three channels each
-Z_BOUND = stats.norm.isf(sidak(0.01, TESTS) / 2)
+Z_BOUND = sidak_z(0.01, TESTS)
 
 
 def slab(thickness):
@@ -96,9 +94,7 @@ def test_missing_cut_darkens_translucency_with_skin(peer, thickness):
 
 
 def crop(name, pixels=8):
-    data = json.loads(json.dumps(load_scene(name).canonical))
-    data["camera"]["resolution"] = [pixels, pixels]
-    return parse_scene(data, source=f"{name}@{pixels}")
+    return load_scene(name).with_resolution((pixels, pixels))
 
 
 @pytest.mark.parametrize("peer", PEERS)

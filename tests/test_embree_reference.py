@@ -21,7 +21,6 @@ The variance carries a floor of 1e-6 of the value (float32 resolution).
 
 from __future__ import annotations
 
-import json
 
 import numpy as np
 import pytest
@@ -31,7 +30,8 @@ from impl_numpy.render import render as embree_render
 from reference.profile import parse_profile
 from reference.render import render as reference_render
 from reference.strategy import Strategy
-from bssrdf_api.scene import load_scene, parse_scene
+from bssrdf_api.scene import load_scene
+from metrics.sidak import sidak_level
 
 ALPHA = 1e-3
 SPP = 1024
@@ -46,9 +46,7 @@ STRATEGIES = ("mis-uniform/mis/all", "mis-pbrt/single/uniform-one", "normal/mis/
 
 def crop(name: str, pixels: int = 16):
     """A built-in scene with its camera's resolution lowered to pixels x pixels (same view)."""
-    data = json.loads(json.dumps(load_scene(name).canonical))
-    data["camera"]["resolution"] = [pixels, pixels]
-    return parse_scene(data, source=f"{name}@{pixels}")
+    return load_scene(name).with_resolution((pixels, pixels))
 
 
 def renders(render, seed):
@@ -77,7 +75,7 @@ def disagreement(embree, reference) -> tuple[float, float, float]:
         pooled_p.append(2 * stats.norm.sf(np.abs(pooled[var.sum(axis=0) > 0])))
     pixel_p, pooled_p = np.concatenate(pixel_p), np.concatenate(pooled_p)
     half = ALPHA / 2
-    return pixel_p.min(), pooled_p.min(), 1 - (1 - half) ** (1 / pixel_p.size), 1 - (1 - half) ** (1 / pooled_p.size)
+    return pixel_p.min(), pooled_p.min(), sidak_level(half, pixel_p.size), sidak_level(half, pooled_p.size)
 
 
 def test_embree_agrees_with_the_reference_per_pixel(reference_images):

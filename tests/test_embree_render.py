@@ -12,17 +12,16 @@ from bssrdf_api.exr import read_exr
 from reference.profile import parse_profile
 from reference.render import primary_hits
 from reference.strategy import Strategy
-from bssrdf_api.scene import load_scene, parse_scene
+from bssrdf_api.scene import load_scene
 from bssrdf_bench.cli import main
+from metrics.sidak import sidak_level
 from tests.cli import bench
 
 CHANNELS = ["B", "G", "R", "mask", "var.B", "var.G", "var.R"]
 
 
 def _small(name: str, pixels: int = 16):
-    data = json.loads(json.dumps(load_scene(name).canonical))
-    data["camera"]["resolution"] = [pixels, pixels]
-    return parse_scene(data, source=f"{name}@{pixels}")
+    return load_scene(name).with_resolution((pixels, pixels))
 
 
 def test_render_command_writes_the_exr_channels_and_header(tmp_path):
@@ -32,7 +31,7 @@ def test_render_command_writes_the_exr_channels_and_header(tmp_path):
                  "--lobe", "single", "--hits", "reservoir-4", "--spp", "4", "--seed", "3", "--out", out)
     assert done.returncode == 0, done.stderr
     channels, meta = read_exr(out)
-    assert sorted(channels) == CHANNELS
+    assert sorted(c for c in channels if not c.startswith(("batch.", "cov."))) == CHANNELS  # + API 1.1 data
     assert {k: meta[k] for k in ("scene", "strategy", "spp", "seed", "impl")} == {
         "scene": "corner", "strategy": "mis-pbrt/single/reservoir-4", "spp": 4, "seed": 3, "impl": "embree"}
     assert meta["profile"] == parse_profile("skin").spec and meta["version"]
@@ -74,4 +73,4 @@ def test_a_scene_far_from_the_origin_gives_the_same_value():
     near = estimate_point(scene, profile, strategy, np.array([0.6, 0.0, 0.8]), 1 << 15, 2)
     far = estimate_point(scene.translated(offset), profile, strategy, np.array([0.6, 0.0, 0.8]) + offset, 1 << 15, 2)
     z = (far.value - near.value) / np.hypot(far.stderr, near.stderr)
-    assert np.all(2 * stats.norm.sf(np.abs(z)) > 1 - (1 - 1e-3) ** (1 / 3)), z
+    assert np.all(2 * stats.norm.sf(np.abs(z)) > sidak_level(1e-3, 3)), z

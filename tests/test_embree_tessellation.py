@@ -8,7 +8,7 @@ import pytest
 from impl_numpy.context import build_context
 from impl_numpy.tessellation import (CHORD_TOLERANCE_RADIUS, CHORD_TOLERANCE_RM, chord_tolerance,
                                      geodesic_sphere_mesh, sphere_mesh)
-from impl_numpy.tessellation_bias import measure
+from tools.tessellation_bias import measure
 from reference.profile import parse_profile
 from reference.strategy import Strategy
 from bssrdf_api.scene import Sphere, load_scene

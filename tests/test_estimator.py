@@ -2,10 +2,15 @@
 
 Every unbiased strategy, on every scene family, must land within a
 Šidák-corrected z bound of the exact value: the whole family of comparisons
-has a false-positive rate of 1%. The same bound catches, for example, a
-missing |V.N_hit| in the density, MIS weights that do not sum to one, or a
-hit mode that forgets to multiply by the number of hits (each is a bias of
-several per cent, tens of standard errors at these sample counts).
+has a false-positive rate of 1% (z on 40 000 samples of bounded weights: the
+CLT holds; axis `normal` is tested only where its variance is finite).
+
+Power, shown by the mutants of tests/mutations.py at the same sample count
+and bound (|z| bound 4.3): |a.n| dropped from the density (|z| ~ 300), the
+axis MIS weight at 1/3 for mis-pbrt (68), the |x - P| < Rm_k cut missing on
+skin through the slab (11), a hit counted twice through the thin slab (100),
+the lobe pmf 2% too large on the plane (5.7: power ~0.9 at this size).
+`test_each_mutant_is_caught` asserts each.
 """
 
 from __future__ import annotations
@@ -21,7 +26,8 @@ from reference.profile import parse_profile
 from reference.render import estimate_point
 from reference.strategy import AXIS_PMFS, HIT_MODES, LOBE_MODES, Strategy
 from bssrdf_api.scene import load_scene
-from tests.chi2 import sidak
+from metrics.sidak import sidak_z
+from tests import mutations
 
 SAMPLES = 40_000
 PROBE_STRATEGIES = [Strategy(a, l, h) for a, l, h in itertools.product(AXIS_PMFS, LOBE_MODES, HIT_MODES)]
@@ -38,6 +44,7 @@ CASES = [
     ("corner", (0.5, 0.45, 0.3), "cubic:R=0.3", False),
     ("corner", (0.3, 0.4, 0.5), "skin", False),
     ("slab", (0.05, 0.0, 0.0), "gaussian:v=0.01", True),
+    ("slab", (0.05, 0.0, 0.0), "skin", False),
     ("slab-thin", (0.0, 0.2, 0.0), "gaussian:v=0.01", True),
 ]
 
@@ -47,7 +54,7 @@ def unbiased_strategies(normal_reaches_all: bool) -> list[Strategy]:
 
 
 COMPARISONS = sum(3 * len(unbiased_strategies(c[3])) for c in CASES)
-Z_BOUND = stats.norm.isf(sidak(0.01, COMPARISONS) / 2)
+Z_BOUND = sidak_z(0.01, COMPARISONS)
 
 
 def z_scores(scene_name, point, profile_spec, strategy, seed=7) -> np.ndarray:
@@ -87,3 +94,21 @@ def test_uniform_one_agrees_with_all():
     every = estimate_point(scene, profile, Strategy("mis-pbrt", "mis", "all"), point, SAMPLES, 4)
     z = (subset.value - every.value) / np.hypot(subset.stderr, every.stderr)
     assert np.all(np.abs(z) < stats.norm.isf(0.005 / 3))
+
+
+# (mutant, case in CASES, strategy): where each defect shows, and the |z| it reached (module docstring)
+MUTANT_CASES = [
+    ("drop_cosine", CASES[2], "mis-uniform/mis/all"),
+    ("axis_weight_one_third", CASES[5], "mis-pbrt/mis/all"),
+    ("no_rm_cut", CASES[9], "mis-uniform/mis/all"),
+    ("lobe_pmf_off", CASES[0], "normal/mis/all"),
+    ("hit_counted_twice", CASES[10], "normal/mis/all"),
+]
+
+
+@pytest.mark.parametrize("mutant, case, strategy", MUTANT_CASES, ids=[m[0] for m in MUTANT_CASES])
+def test_each_mutant_is_caught(monkeypatch, mutant, case, strategy):
+    """The bound of `test_unbiased_strategies_match_exact` rejects the mutant on its case."""
+    mutations.MUTANTS[mutant](monkeypatch)
+    scene_name, point, profile_spec, _ = case
+    assert np.max(np.abs(z_scores(scene_name, point, profile_spec, Strategy.parse(strategy)))) > Z_BOUND

@@ -1,22 +1,23 @@
-"""The metrics of SPEC §6 against known values, and the bias test's calibration and power."""
+"""The metrics of SPEC §6 against known values, and the bias test's calibration and power.
+
+The bias test's p-values are measured uniform on skewed, mostly-zero synthetic samples at 1, 4,
+16 and 1024 spp (each assertion's false-positive rate is stated); its power against a 2% bias is
+shown at 1024 spp. Real renders: tests/test_calibration.py and docs/statistics.md.
+"""
 
 import math
 
 import numpy as np
 import pytest
+from scipy import stats
 
+from bssrdf_api.batches import BATCHES, batch_means
 from bssrdf_api.results import RenderResult
-from reports import metrics
+from metrics import job as metrics
 
 
 def _image(value, shape=(16, 16)):
     return np.full(shape + (3,), value, dtype=np.float64)
-
-
-def _noisy_render(rng, ref, spp, bias=0.0):
-    """An estimate of ``ref + bias`` from ``spp`` unit-variance normal samples per pixel-channel."""
-    samples = ref[None] + bias + rng.standard_normal((spp,) + ref.shape)
-    return samples.mean(axis=0), samples.var(axis=0, ddof=1) / spp
 
 
 def test_relmse_and_rmse_of_a_constant_error():
@@ -59,77 +60,161 @@ def test_ssim_drops_with_noise():
     assert metrics.ssim(noisy, ref, np.ones((32, 32), bool)) < 0.5
 
 
-def test_bias_interval_covers_zero_for_an_unbiased_estimate_and_not_for_a_biased_one():
-    """The 95% interval of the mean error holds 0 without bias and excludes it with a bias of 5 se."""
+def _render(samples: np.ndarray, shape=(16, 16)) -> RenderResult:
+    """A RenderResult from per-pixel samples (n, spp, 3) with its channel covariance and the batch
+    means of bssrdf_api.batches."""
+    n, spp, _ = samples.shape
+    if spp >= BATCHES and spp % BATCHES == 0:
+        batches = samples.reshape(n, BATCHES, spp // BATCHES, 3).mean(axis=2)
+    else:
+        batches = batch_means(samples, np.arange(n), spp)
+    var = samples.var(axis=1, ddof=1) / spp if spp > 1 else np.full((n, 3), np.inf)
+    dev = samples - samples.mean(axis=1, keepdims=True)
+    cov = np.stack([(dev[..., i] * dev[..., j]).sum(axis=1) for i, j in ((0, 1), (0, 2), (1, 2))], -1)
+    cov = cov / (spp - 1) / spp if spp > 1 else np.full((n, 3), np.inf)
+    return RenderResult(mean=samples.mean(axis=1).reshape(shape + (3,)), var=var.reshape(shape + (3,)),
+                        mask=np.ones(shape, bool), spp=spp, seconds=1.0, probe_rays=n * spp,
+                        cov=cov.reshape(shape + (3,)), batches=batches.reshape(shape + (BATCHES, 3)))
+
+
+def _skewed_samples(rng, spp, grey, n=256, p_min=0.02):
+    """Unbiased samples of 1 that are mostly zero: 1/p with probability p, p from 0.02 to 0.999 across
+    the image (a pixel whose probes reach the light with probability p; per-sample CV up to 7). The
+    three channels come from the same samples, scaled (1, 0.8, 0.6), or identical when `grey`."""
+    p_hit = np.geomspace(p_min, 0.999, n)[:, None]
+    base = (rng.random((n, spp)) < p_hit) / p_hit
+    scale = np.ones(3) if grey else np.array([1.0, 0.8, 0.6])
+    return base[..., None] * scale, scale
+
+
+def _p_values(rng, spp, grey, images, bias=0.0, p_min=0.02):
+    out = []
+    for _ in range(images):
+        samples, scale = _skewed_samples(rng, spp, grey, p_min=p_min)
+        result = _render(samples * (1 + bias))
+        out.append(metrics.bias_metrics(result, _image(1.0) * scale, result.mask).get("bias_p_sidak", np.nan))
+    out = np.array(out)
+    return out[np.isfinite(out)]  # images with fewer than 10 effective samples are not tested
+
+
+@pytest.mark.parametrize("spp, images", [(1, 400), (4, 400), (16, 400), (256, 200), (1024, 200)])
+def test_bias_p_values_are_uniform_under_the_null(spp, images):
+    """Unbiased, skewed, mostly-zero samples (colour and grey): the share of p < 0.05 lies in the
+    binomial 99.9% interval of 5% and a KS test does not reject uniform at 1e-3 (false-positive rate
+    of this assertion about 0.2%). Below 256 spp the batch means carry the test, from 256 the pooled
+    channel covariance. The old z test with Šidák over three identical channels gave 1.7%
+    below 0.05 (KS p ~ 1e-30 on real runs); per-pixel t tests at 1024 spp gave 2.9% below 0.01."""
+    rng = np.random.default_rng(spp)
+    p = np.concatenate([_p_values(rng, spp, grey, images // 2) for grey in (False, True)])
+    lo, hi = stats.binom.interval(0.999, len(p), 0.05)
+    assert lo <= np.sum(p < 0.05) <= hi
+    assert stats.kstest(p, "uniform").pvalue > 1e-3
+
+
+def test_bias_test_detects_five_percent_at_1024_spp():
+    """Power: the same colour images 5% too bright are detected (p < 0.01) in all of 20 at 1024 spp
+    (their MDB is 2.5%); at 16 spp the MDB is about 20%, and the metric says so."""
+    rng = np.random.default_rng(9)
+    assert np.all(_p_values(rng, 1024, False, 20, bias=0.05) < 0.01)
+    samples, scale = _skewed_samples(rng, 16, False)
+    result = _render(samples)
+    assert metrics.bias_metrics(result, _image(1.0) * scale, result.mask)["bias_mdb"] > 0.1
+
+
+def test_minimum_detectable_bias_is_detected_with_80_percent_power():
+    """A bias equal to the reported MDB (median over 20 images) is detected in 80% of images: 60 colour
+    images at 256 spp with hit probabilities 0.3 to 0.999, the share detected at p < 0.01 lies in the
+    binomial 99.9% interval of 0.8. The MDB is
+    normal theory: with the heavier skew of p down to 0.02 the power at the MDB measured 60%, because a
+    rare large sample raises the mean and its standard error together (docs/statistics.md)."""
+    rng = np.random.default_rng(10)
+    mdb = []
+    for _ in range(20):  # the MDB of one image carries the noise of its 16-batch covariance: take the median
+        samples, scale = _skewed_samples(rng, 256, False, p_min=0.3)
+        result = _render(samples)
+        mdb.append(metrics.bias_metrics(result, _image(1.0) * scale, result.mask)["bias_mdb"])
+    mdb = float(np.median(mdb))
+    detected = np.sum(_p_values(rng, 256, False, 60, bias=mdb, p_min=0.3) < 0.01)
+    lo, hi = stats.binom.interval(0.999, 60, 0.8)
+    assert lo <= detected <= hi
+
+
+def test_bias_interval_has_its_coverage_with_correlated_channels():
+    """bias / se over 400 unbiased grey images has a standard deviation within [0.85, 1.15] of the
+    t(15) value and the 95% interval covers 0 in 92.5-97.5% of them (binomial 99.9%); treating the
+    three identical channels as independent shrinks the interval by sqrt(3) (sd 1.7, coverage 75%)."""
     rng = np.random.default_rng(3)
-    ref = _image(0.5)
-    mask = np.ones((16, 16), bool)
-    mean, var = _noisy_render(rng, ref, spp=64)
-    b, lo, hi = metrics.bias(mean, var, ref, mask)
-    assert lo < 0 < hi and lo < b < hi
-    se = (hi - lo) / 2 / 1.959964
-    mean, var = _noisy_render(rng, ref, spp=64, bias=5 * se)
-    _, lo, _ = metrics.bias(mean, var, ref, mask)
-    assert lo > 0
+    z, covered = [], []
+    for _ in range(400):
+        samples, scale = _skewed_samples(rng, 64, grey=True)
+        result = _render(samples)
+        out = metrics.bias_metrics(result, _image(1.0) * scale, result.mask)
+        z.append(out["bias"] / ((out["bias_ci_high"] - out["bias_ci_low"]) / 2 / stats.t.ppf(0.975, BATCHES - 1)))
+        covered.append(out["bias_ci_low"] < 0 < out["bias_ci_high"])
+    assert 0.85 < np.std(z) / math.sqrt((BATCHES - 1) / (BATCHES - 3)) < 1.15
+    assert 0.925 <= np.mean(covered) <= 0.975
 
 
-def test_few_nonzero_samples_are_not_tested():
-    """A shadowed pixel where 1 of 32 samples reached the light (estimate = its standard error,
-    far below the reference) is not flagged: a t test there would reject at p ~ 1e-20."""
-    ref = _image(0.5)
-    mean, var = _image(0.5), _image(0.0004)
-    mean[2, 2, 0], var[2, 2, 0] = 0.01, 0.01**2
-    assert metrics.bias_test(mean, var, ref, np.ones((16, 16), bool), spp=32)[1] is False
-
-
-def _skewed_render(rng, hit_probability, spp):
-    """Unbiased estimates of 1 from non-negative samples that are mostly zero: 1/p with probability p
-    (a pixel whose probes reach the light with probability p), per pixel-channel."""
-    samples = (rng.random((spp,) + hit_probability.shape) < hit_probability) / hit_probability
-    return samples.mean(axis=0), samples.var(axis=0, ddof=1) / spp
-
-
-def test_sidak_bias_test_false_positive_rate():
-    """Unbiased 16x16x3 images: 200 of normal samples at 256 spp, 200 of skewed non-negative samples
-    (hit probability 0.02 to 0.999 across the image, per-sample CV up to 7) at 256 spp and 400 at 32 spp.
-    The Šidák-corrected test (alpha = 1% family-wise) flags about 1% of each set; more than 7 of 200
-    (or 11 of 400) has probability < 1e-3 under Binomial(n, 0.01). An uncorrected test (flags nearly
-    every image), a z test on the estimated variance (136 of 400 normal images at 16 spp), or t tests
-    on pixels with few non-zero samples (about 5% of skewed images at 32 spp) fail."""
-    rng = np.random.default_rng(4)
-    ref = _image(0.5)
-    mask = np.ones((16, 16), bool)
-    flagged = sum(metrics.bias_test(*_noisy_render(rng, ref, spp=1024), ref, mask, spp=1024)[1] for _ in range(200))
-    assert flagged <= 7
-    p_hit = np.broadcast_to(np.geomspace(0.02, 0.999, 16)[None, :, None], (16, 16, 3))
-    flagged = sum(metrics.bias_test(*_skewed_render(rng, p_hit, spp=1024), _image(1.0), mask, spp=1024)[1]
-                  for _ in range(200))
-    assert flagged <= 7
-    flagged = sum(metrics.bias_test(*_skewed_render(rng, p_hit, spp=32), _image(1.0), mask, spp=32)[1]
-                  for _ in range(400))
-    assert flagged <= 11
-
-
-def test_sidak_bias_test_detects_one_biased_pixel():
-    """A single pixel off by 10 standard errors among 768 pixel-channels is detected."""
+def test_without_batches_the_test_uses_the_variance_channels():
+    """An image without batch means (from outside) is tested per channel from var, Šidák over
+    distinct channels: a 10 se bias is detected, none is not, and `bias_batches` says 0."""
     rng = np.random.default_rng(5)
-    ref = _image(0.5)
-    mean, var = _noisy_render(rng, ref, spp=1024)
-    mean[3, 4, 1] += 10 * math.sqrt(var[3, 4, 1])
-    p, detected = metrics.bias_test(mean, var, ref, np.ones((16, 16), bool), spp=1024)
-    assert detected and p < 1e-6
+    samples, scale = _skewed_samples(rng, 256, grey=False)
+    result = _render(samples)
+    result.batches = None
+    ref = _image(1.0) * scale
+    out = metrics.bias_metrics(result, ref, result.mask)
+    assert out["bias_batches"] == 0 and out["bias_p_sidak"] > 0.01
+    result.mean = result.mean + 10 * np.sqrt(result.var.mean(axis=(0, 1)) / 256)
+    assert metrics.bias_metrics(result, ref, result.mask)["bias_p_sidak"] < 1e-6
 
 
 def test_constant_samples_off_the_reference_are_detected_and_float32_rounding_is_not():
     """Constant samples that miss the reference at one pixel (a deterministic deviation) are
-    flagged by the image-wide test; a float32-rounded reference is not a deviation."""
-    ref = _image(0.5)
-    mask = np.ones((16, 16), bool)
-    mean, var = ref.copy(), np.zeros_like(ref)
-    rounded = ref.astype(np.float32).astype(np.float64) * (1 + 2.0**-25)
-    assert metrics.bias_test(mean, var, rounded, mask, spp=8)[1] is False
-    mean[0, 0, 0] = 0.4
-    assert metrics.bias_test(mean, var, ref, mask, spp=8)[1] is True
+    flagged; a float32-rounded reference is not a deviation."""
+    samples = np.full((256, 16, 3), 0.5)
+    rounded = _image(0.5).astype(np.float32).astype(np.float64) * (1 + 2.0**-25)
+    assert metrics.bias_metrics(_render(samples), rounded, np.ones((16, 16), bool))["bias_p_sidak"] > 0.01
+    samples[0, :, 0] = 0.4
+    assert metrics.bias_metrics(_render(samples), _image(0.5), np.ones((16, 16), bool))["bias_p_sidak"] < 1e-6
+
+
+@pytest.mark.parametrize("spp", [64, 1024])
+def test_a_noisy_reference_keeps_the_p_values_uniform(spp):
+    """Against a reference with its own noise (a ground truth: each pixel-channel off by N(0, v)
+    with v given), 200 unbiased colour images give uniform p-values (KS at 1e-3, false-positive rate
+    0.1%) through the batch (64 spp) and pooled (1024 spp) paths; ignoring the reference's variance
+    (v as large as the estimate's) put 11% of 100 images below 0.05 at 64 spp."""
+    rng = np.random.default_rng(20 + spp)
+    p = []
+    for _ in range(200):
+        samples, scale = _skewed_samples(rng, spp, False, p_min=0.3)
+        result = _render(samples)
+        ref_var = result.var.copy()
+        ref = _image(1.0) * scale + rng.standard_normal(ref_var.shape) * np.sqrt(ref_var)
+        p.append(metrics.bias_metrics(result, ref, result.mask, ref_var)["bias_p_sidak"])
+    assert stats.kstest(p, "uniform").pvalue > 1e-3
+
+
+def test_too_few_effective_samples_are_not_tested():
+    """An image whose probes found the light in 3 of 4096 samples (a kernel far larger than the object)
+    estimates 3/4096 of the truth with a variance near 0: no verdict (NaN), not "biased"; with
+    hundreds of informative samples the image is tested. Fewer than 10 effective samples (image
+    mean^2 / its variance) are not tested: the null test above measured validity down to ~10."""
+    samples = np.zeros((256, 16, 3))
+    samples[[3, 50, 200], 0] = 1.0
+    out = metrics.bias_metrics(_render(samples), _image(1 / 4096), np.ones((16, 16), bool))
+    assert math.isnan(out.get("bias_p_sidak", math.nan)) and math.isnan(out.get("bias_detected", math.nan))
+    samples = (np.random.default_rng(7).random((256, 16, 1)) < 1 / 8) * np.ones(3)  # ~500 hits
+    assert metrics.bias_metrics(_render(samples), _image(1 / 8), np.ones((16, 16), bool))["bias_p_sidak"] >= 0
+
+
+def test_infinite_variance_is_not_testable():
+    """A job whose variance verdict is infinite keeps its p-value and interval, but its verdict is NaN."""
+    samples, scale = _skewed_samples(np.random.default_rng(6), 64, grey=False)
+    result = _render(samples)
+    out = metrics.bias_metrics(result, _image(1.0) * scale, result.mask, variance_finite=0.0)
+    assert math.isnan(out["bias_detected"]) and math.isnan(out["bias_p_run"]) and out["bias_p_sidak"] >= 0
 
 
 def test_job_metrics_names_and_values():
@@ -140,7 +225,7 @@ def test_job_metrics_names_and_values():
     var[1, 1, 1] = np.inf
     result = RenderResult(mean=mean, var=var, mask=mask, spp=4, seconds=2.0, probe_rays=1000)
     out = metrics.job_metrics(result, None, mask)
-    assert tuple(out) == metrics.METRIC_NAMES
+    assert tuple(out) == metrics.METRIC_NAMES and math.isnan(out["variance_finite"])
     assert (out["nan_count"], out["inf_count"], out["probe_rays_per_s"]) == (1.0, 1.0, 500.0)
     assert math.isnan(out["variance_mean"]) and math.isnan(out["relmse"])
     clean = RenderResult(mean=_image(1.0), var=_image(0.04), mask=mask, spp=4, seconds=2.0, probe_rays=10)
@@ -155,3 +240,4 @@ def test_one_sample_has_no_variance():
     result = RenderResult(mean=_image(1.0), var=_image(np.inf), mask=mask, spp=1, seconds=1.0, probe_rays=1)
     out = metrics.job_metrics(result, _image(1.0), mask)
     assert math.isnan(out["variance_mean"]) and math.isnan(out["bias_p_sidak"]) and out["inf_count"] == 0
+    assert out["bias"] == 0.0

@@ -1,7 +1,7 @@
 """Ground truth: single scattering against its closed form, the cache, and the command's EXR."""
 
-import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -10,12 +10,12 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.medium import parse_medium
 from bssrdf_api.exr import read_exr
 from bssrdf_api.scene import parse_scene
+from metrics.sidak import sidak_z
 from tests.scenes import sphere_toml
 
 BENCH = str(Path(sys.executable).with_name("bssrdf-bench"))
@@ -60,7 +60,7 @@ def test_single_scattering_in_a_thin_slab_matches_the_closed_form():
     stderr = np.sqrt(result.var.reshape(n, 3).sum(axis=0)) / n
     exact = single_scatter_reflection(medium, 0.05, math.cos(theta))
     assert np.all(stderr < 0.01 * exact)  # power: a 3% error would be seen
-    z = stats.norm.isf(0.5 * (1 - (1 - 1e-3) ** (1 / 3)))
+    z = sidak_z(1e-3, 3)
     assert np.all(np.abs(mean - exact) < z * stderr), (mean, exact, stderr)
 
 
@@ -106,6 +106,18 @@ def test_command_writes_exr_with_channels_and_metadata(tmp_path):
     assert "cache hit" in subprocess.run(cmd, capture_output=True, text=True, timeout=300).stdout
 
 
+def _wait_for_cpu_seconds(pid, seconds, timeout=120.0):
+    """Until process `pid` has used `seconds` of CPU time (user + system, from /proc)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        if (int(fields[11]) + int(fields[12])) / tick >= seconds:
+            return
+        time.sleep(0.1)
+    raise TimeoutError(f"process {pid} used less than {seconds} s of CPU in {timeout} s")
+
+
 def test_ctrl_c_leaves_no_file(tmp_path):
     """SIGINT during a long render: exit 130, neither the output nor a cache entry nor a temp file exists."""
     out = tmp_path / "out" / "gt.exr"
@@ -113,7 +125,7 @@ def test_ctrl_c_leaves_no_file(tmp_path):
     proc = subprocess.Popen([BENCH, "ground-truth", "--scene", "sphere", "--medium", "sigma_t=20,albedo=0.99",
                              "--spp", "100000", "--out", str(out), "--cache-dir", str(cache)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+    _wait_for_cpu_seconds(proc.pid, 4.0)  # past its imports (~1.5 s of CPU), however loaded the machine
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
@@ -142,9 +154,7 @@ def test_high_albedo_samples_are_bounded():
     if variant.startswith("scalar"):
         import pytest
         pytest.skip("needs a JIT variant for 2^18 samples")
-    data = json.loads(json.dumps(load_scene("plane").canonical))
-    data["camera"]["resolution"] = [32, 32]
-    scene, medium = parse_scene(data), parse_medium("sigma_t=20,albedo=0.99")
+    scene, medium = load_scene("plane").with_resolution((32, 32)), parse_medium("sigma_t=20,albedo=0.99")
     origins, direction = orthographic_rays(scene.camera)
     mi_scene = mi.load_dict(build_scene_dict(scene, medium))
     samples = trace_jit(mi_scene, origins.reshape(-1, 3), direction, 256, 7)

@@ -1,6 +1,5 @@
 """The Mitsuba scene matches the scene's camera pixel for pixel, and the half-space box is big enough."""
 
-import json
 
 import numpy as np
 from scipy import stats
@@ -63,12 +62,10 @@ def test_doubling_the_halfspace_box_changes_the_plane_less_than_its_noise():
     with n = pixels of non-zero variance; false-positive rate 1e-3. Catches a
     margin too small for the medium's lateral or depth transport.
     """
-    data = json.loads(json.dumps(load_scene("plane").canonical))
-    data["camera"]["resolution"] = [32, 2]
-    scene, medium = parse_scene(data), parse_medium("sigma_t=20,albedo=0.99")
+    scene, medium = load_scene("plane").with_resolution((32, 2)), parse_medium("sigma_t=20,albedo=0.99")
     variant, _ = choose_variant()
-    a = render_passes(scene, medium, 512, 1, variant, margin_scale=1.0)
-    b = render_passes(scene, medium, 512, 2, variant, margin_scale=2.0)
+    a = render_passes(scene, medium, 512, 1, variant, margin_scale=1.0, strip="off")
+    b = render_passes(scene, medium, 512, 2, variant, margin_scale=2.0, strip="off")
     var = (a.var + b.var)[..., 0]  # a grey medium: the three channels are the same samples
     used = var > 0
     chi2 = float((((a.mean - b.mean)[..., 0] ** 2)[used] / var[used]).sum())

@@ -56,7 +56,8 @@ def test_scalar_fallback_renders_the_same_ground_truth(tmp_path):
     that traces other rays or reuses random numbers.
     """
     import numpy as np
-    from scipy import stats
+
+    from metrics.sidak import sidak_z
 
     from impl_mitsuba.ground_truth import render_ground_truth
     from impl_mitsuba.medium import parse_medium
@@ -89,5 +90,4 @@ def test_scalar_fallback_renders_the_same_ground_truth(tmp_path):
     seen &= var > 0
     z = (channels["R"][seen] - jit.mean[..., 0][seen]) / np.sqrt(var[seen])
     assert seen.sum() >= 5
-    alpha = 1 - (1 - 1e-3) ** (1 / seen.sum())
-    assert np.all(np.abs(z) < stats.norm.isf(alpha / 2)), z
+    assert np.all(np.abs(z) < sidak_z(1e-3, int(seen.sum()))), z

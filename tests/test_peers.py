@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from reference.exact import exact_value
 from reference.profile import parse_profile
@@ -21,12 +20,12 @@ from reference.render import estimate_point
 from reference.strategy import PEERS, Strategy
 from bssrdf_api.errors import InputError
 from bssrdf_api.scene import load_scene, parse_scene
-from tests.chi2 import sidak
+from metrics.sidak import sidak_z
 
 SAMPLES = 100_000
 AGREEMENT = [("plane", (0.05, 0.1, 0.0)), ("sphere", (0.6, 0.0, 0.8)), ("corner", (0.5, 0.1, 0.2))]
 DETECTIONS = 3  # the three bias checks below
-Z_BOUND = stats.norm.isf(sidak(0.01, 3 * (len(PEERS) * len(AGREEMENT) + DETECTIONS)) / 2)
+Z_BOUND = sidak_z(0.01, 3 * (len(PEERS) * len(AGREEMENT) + DETECTIONS))
 
 
 def z_score(scene, profile_spec, peer, point, seed=21):

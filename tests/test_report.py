@@ -7,6 +7,9 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from markupsafe import escape
+from matplotlib import colormaps
+from PIL import Image
 
 from reports.html.history import history_section
 from reports.images import bias_map
@@ -49,14 +52,14 @@ def test_stability_peers_and_fit_sections_render_their_data(site):
     assert "pbrt-v3" in peers and "Measured deviations" in peers
     fit = html[html.index('id="fit"'):html.index('id="regressions"')]
     assert "rel_error" in fit and "0.012" in fit
-    assert "model error against sigma_t=20" in fit and fit.count('class="panel"') == 4 + 2  # the ground truth has no error maps
+    assert "model error against sigma_t=20" in fit and fit.count('class="panel"') == 5 + 2  # the ground truth has no error or FLIP maps
 
 
 def test_text_from_files_is_escaped_everywhere(site):
     """An error message and a JSON key carrying markup appear only escaped; the raw tag never."""
     _, html = site
     assert HOSTILE not in html
-    assert html.count("&lt;img src=x onerror=&quot;alert(1)&quot;&gt;") >= 3  # stability, failed jobs, fit
+    assert html.count(str(escape(HOSTILE))) >= 3  # stability, failed jobs, fit
 
 
 def test_commit_subject_is_escaped():
@@ -91,3 +94,20 @@ def test_bias_map_finds_the_darkened_quarter_and_nothing_else():
     quarter[:, 3 * mask.shape[1] // 4:] = True
     lit = quarter & mask & (exact[..., 0] > 0.05)
     assert (sign[~quarter] == 0).all() and (sign[lit] == -1).mean() > 0.5
+
+
+def test_colour_maps_are_matplotlibs_tables(site):
+    """The page's colour tables (``data/colour-maps.js``) and colour bars (``static/cbar-*.png``) are
+    matplotlib's viridis and reversed RdBu entry for entry (``colormap(i)`` for integer ``i`` reads
+    matplotlib's own table). Catches: viridis interpolated between 11 stops (off by up to 13/255, the
+    previous table) or the error map's direction flipped (positive errors blue)."""
+    root, _ = site
+    text = (root / "out" / "data" / "colour-maps.js").read_text()
+    maps = json.loads(text[text.index("=") + 1:].strip().rstrip(";"))
+    for page_name, mpl_name in (("viridis", "viridis"), ("rdbu", "RdBu_r")):
+        cmap = colormaps[mpl_name]
+        expected = np.round(cmap(np.arange(cmap.N))[:, :3] * 255)
+        assert np.array_equal(np.reshape(maps[page_name], (-1, 3)), expected)
+        bar = np.asarray(Image.open(root / "out" / "static" / f"cbar-{page_name}.png"))
+        assert np.array_equal(bar[0], expected) and (bar == bar[:1]).all()
+    assert np.reshape(maps["rdbu"], (-1, 3))[-1, 0] > 100 > np.reshape(maps["rdbu"], (-1, 3))[-1, 2]  # positive: red

@@ -58,7 +58,7 @@ def test_no_console_errors_and_every_image_loads(page):
     images = page.eval_on_selector_all("img", "els => els.map(e => [e.src, e.complete && e.naturalWidth > 0])")
     assert images and all(ok for _, ok in images), images
     canvases = page.eval_on_selector_all(".panel canvas", "els => els.map(e => e.dataset.ready === '1')")
-    assert len(canvases) == 2 * (4 * 4 + 1) and all(canvases)
+    assert len(canvases) == 2 * (4 * 5 + 1) and all(canvases)  # 4 rows x 5 columns (FLIP last) + flip view
     assert page.problems == []
 
 
@@ -83,7 +83,7 @@ def test_wheel_on_one_panel_zooms_every_panel_of_its_grid(page):
     page.mouse.wheel(0, -400)
     page.wait_for_timeout(100)
     views = grid.locator(".panel .view").evaluate_all("els => els.map(e => e.style.transform)")
-    assert len(views) == 17 and len(set(views)) == 1 and "scale(" in views[0], views
+    assert len(views) == 21 and len(set(views)) == 1 and "scale(" in views[0], views
     assert float(re.search(r"scale\(([\d.]+)\)", views[0]).group(1)) > 1.5
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "report-zoomed.png"))

@@ -6,7 +6,7 @@ variance ``1/k``: heavy-tailed for small ``k``, like BSSRDF probe estimates),
 one draw shared by the three channels (they share samples, as a renderer's
 do). The per-pixel mean and the variance of the mean go to EXR exactly as
 `bssrdf_api.results.RenderResult` writes them, the metrics through
-`reports.metrics.job_metrics`, the rows through the real `suites.store.Store`.
+`metrics.job.job_metrics`, the rows through the real `suites.store.Store`.
 A strategy named ``normal/...`` is darkened by 30% on the right quarter of the
 object (the bias of axis ``normal`` at edges, SPEC §3). ``variance_factor``
 scales the variance of ``X`` keeping its mean: an injected variance regression.
@@ -20,7 +20,7 @@ import numpy as np
 
 from bssrdf_api.exr import write_exr
 from bssrdf_api.results import RenderResult
-from reports.metrics import job_metrics
+from metrics.job import job_metrics
 from suites.jobs import Job
 from suites.runner import image_path
 from suites.store import Store

@@ -1,19 +1,18 @@
-"""The regression tests of `reports.regression`: calibrated, and they catch an injected variance change."""
+"""The regression tests of `reports.regression` (calibrated; they catch an injected variance change)
+and the exit codes of `--fail-on-regression` (correctness against performance)."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
+import json
 
 import numpy as np
 import pytest
 from scipy import stats
 
-from reports.benchmarks import load_benchmark_files
-from reports.regression import benchmark_changes, bias_change, error_change, sidak, variance_change
+from reports.regression import bias_change, error_change, variance_change
 from suites.store import Store
 from tests.cli import bench
+from tests.test_perf_history import quiet, session
 from tests.test_report_data import add_run, exact_image, render
 
 INJECTED = ("embree", "mis-uniform/mis/all")
@@ -84,34 +83,24 @@ def test_each_test_holds_its_false_positive_rate(test):
     assert rejections <= stats.binom.ppf(0.999, trials, 0.05)
 
 
-BENCH_FILE = """
-import os
-
-def work(n):
-    return sum(i * i for i in range(n))
-
-def test_loop(benchmark):
-    benchmark(work, int(os.environ["BENCH_N"]))
-"""
-
-
-def run_benchmark(tmp_path, n: int):
-    (tmp_path / "test_loop.py").write_text(BENCH_FILE)
-    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "test_loop.py",
-                           "--benchmark-autosave", "--benchmark-save-data", f"--benchmark-storage={tmp_path / 'bench'}",
-                           "--benchmark-min-rounds=20", "--benchmark-max-time=0.05", "--benchmark-warmup=off"],
-                          cwd=tmp_path, capture_output=True, text=True, env={**os.environ, "BENCH_N": str(n)}, timeout=120)
-    assert done.returncode == 0, done.stdout + done.stderr
+def bench_history(root, fast: list[float]):
+    """Benchmark sessions in autosave form under ``root``: quiet ones, then the fast path ``fast`` times slower."""
+    folder = root / "Linux-CPython-3.11-64bit"
+    folder.mkdir(parents=True)
+    docs = quiet(6) + [session(7 + i, fast=f) for i, f in enumerate(fast)]
+    for i, doc in enumerate(docs):
+        (folder / f"{i + 1:04d}_session.json").write_text(json.dumps(doc))
+    return root
 
 
-def test_benchmark_slowdown_is_flagged_by_mann_whitney(tmp_path):
-    """Real pytest-benchmark autosave files (rounds saved): a loop made 3× longer is a throughput
-    regression by Mann–Whitney on the rounds. Catches: comparing only means without a test, or
-    reading the files in the wrong order (the slowdown would show as an improvement)."""
-    run_benchmark(tmp_path, 2000)
-    run_benchmark(tmp_path, 6000)
-    files = load_benchmark_files(tmp_path / "bench")
-    assert len(files) == 2
-    comparison = sidak(benchmark_changes(files[0][1], files[1][1]))
-    (change,) = comparison.changes
-    assert change.test.startswith("Mann–Whitney") and change.regression and change.new > 2 * change.old
+@pytest.mark.parametrize("run, code", [("same", 3), ("worse", 1)])
+def test_fail_on_regression_tells_correctness_from_performance(store_path, tmp_path, run, code):
+    """Two sessions of a 30% costlier fast path after six quiet ones: exit 3 when that persistent
+    performance regression is all there is, 1 when a correctness regression is flagged too (it wins);
+    stderr counts both kinds, stdout names the series and the rule that flagged it."""
+    done = bench("report", run, "--baseline", "base", "--store", store_path, "--out", tmp_path / "site",
+                 "--benchmarks", bench_history(tmp_path / "bench", [1.3, 1.3]), "--fail-on-regression")
+    assert done.returncode == code, done.stdout + done.stderr
+    (perf,) = [line for line in done.stdout.splitlines() if line.startswith("  PERFORMANCE REGRESSION")]
+    assert "samples_per_second[uniform-disk] (calibrated)" in perf and "each of the last 2 sessions" in perf
+    assert "1 persistent performance regressions" in done.stderr, done.stderr

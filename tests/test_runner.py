@@ -17,14 +17,15 @@ from pathlib import Path
 import pandas as pd
 
 from bssrdf_bench.cli import main
-from reports.metrics import METRIC_NAMES
+from metrics.job import METRIC_NAMES
 from suites.executors import DaskPool, LocalPool
+from suites.jobs import _code_version
 from suites.runner import run_suite
 from suites.store import Store
 from suites.suite import load_suite, parse_suite
 
 REPO = Path(__file__).resolve().parents[1]
-TIMING = {"seconds", "ttuv", "probe_rays_per_s"}  # the only metrics allowed to differ between executors
+TIMING = {"seconds", "ttuv", "probe_rays_per_s", "cpu_seconds", "ray_time_share"}  # the only metrics allowed to differ between executors
 DETERMINISTIC = [name for name in METRIC_NAMES if name not in TIMING]
 
 TINY = {"name": "tiny", "resolution": [8, 8], "groups": [{
@@ -63,6 +64,7 @@ def test_dask_local_cluster_gives_the_same_numbers_as_the_local_pool(tmp_path, c
     local = Store(tmp_path / "local" / "s.sqlite")
     dask = Store(tmp_path / "dask" / "s.sqlite")
     a = run_suite(suite, local, LocalPool(2), progress=False)
+    _code_version.cache_clear()  # taken afresh, as the new workers take it (others may edit the tree meanwhile)
     b = run_suite(suite, dask, DaskPool(local=2), progress=False)
     assert (a.jobs, a.failed, b.jobs, b.failed) == (len(suite.jobs), 0, len(suite.jobs), 0)
     pd.testing.assert_frame_equal(_comparable(local.results(a.run_id)), _comparable(dask.results(b.run_id)))

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from reference.exact import exact_value
 from reference.lobes import BurleyLobe, CubicLobe, GaussianLobe
@@ -19,12 +18,12 @@ from reference.profile import Profile, parse_profile
 from reference.render import estimate_point
 from reference.strategy import Strategy
 from bssrdf_api.scene import load_scene, parse_scene
-from tests.chi2 import sidak
+from metrics.sidak import sidak_z
 
 SAMPLES = 20_000
 MIS = Strategy("mis-uniform", "mis", "all")
 CASES = 6 + 4 + 3 + 5 + 6 + 2  # the assert_agrees calls of this module's parametrisations
-Z_BOUND = stats.norm.isf(sidak(0.01, 3 * CASES) / 2)
+Z_BOUND = sidak_z(0.01, 3 * CASES)
 
 
 def assert_agrees(scene, profile, point, strategy=MIS, seed=5):

@@ -1,11 +1,14 @@
 """`bssrdf-bench run stability` (issue 7): every hard case passes or is refused with its limit.
 
 A pass is a job with no NaN/Inf and no bias detected against the exact value
-(the metric's Šidák-corrected test: 1% family-wise false-positive rate per
-job, so a clean run of ~70 jobs flags one by chance with probability ~0.5 at
-most; the fixed seeds make this run reproducible, and it flags none). A
-refusal is an `InputError` that names the limit it hit. A NaN, a detected
-bias, or a crash fails the test.
+by the run-level verdict: ``bias_detected = bias_p_run < 0.01``, with
+``bias_p_run`` Holm's adjustment of the jobs' own p-values over the whole run
+(suites/store.py), so the whole suite of ~70 jobs has a family-wise
+false-positive rate of 1% (formerly 1% per job: ~50% for the suite). Power: a
+job is flagged when its own p-value is below about 0.01 / 70 = 1.4e-4; the
+jobs' ``bias_mdb`` say which relative bias that is. A refusal is an
+`InputError` that names the limit it hit. A NaN, a detected bias, or a crash
+fails the test.
 """
 
 from __future__ import annotations
@@ -31,4 +34,4 @@ def test_stability_suite_passes_or_refuses_every_case(tmp_path):
         if expected:
             assert status == "refused" and expected in job["error"], (job["job_key"], job["error"])
         else:
-            assert status.startswith("pass"), (job["job_key"], status, job["error"], job["bias_p_sidak"])
+            assert status.startswith("pass"), (job["job_key"], status, job["error"], job["bias_p_run"])

@@ -6,7 +6,7 @@ import sqlite3
 import pytest
 
 from bssrdf_bench.cli import main
-from reports.metrics import METRIC_NAMES
+from metrics.job import METRIC_NAMES
 from bssrdf_api.errors import InputError
 from suites.store import Store
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from bssrdf_api.errors import InputError
 from bssrdf_api.registry import implementation
 from bssrdf_bench.options import add_sampling, add_scene_profile, add_strategy, point_from, spp_from, strategy_from
 from reference.profile import parse_profile
@@ -24,7 +25,11 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     scene, profile = load_scene(args.scene), parse_profile(args.profile)
     strategy, point, spp = strategy_from(args), point_from(args.at), spp_from(args)
-    estimate = implementation(args.impl).estimate_point(scene, profile, strategy, point, spp, args.seed)
+    impl = implementation(args.impl)
+    if not callable(getattr(impl, "estimate_point", None)):
+        raise InputError("--impl", f"implementation {args.impl!r} renders images only (no estimate_point); "
+                                   "use `render`, or `points` and `score`")
+    estimate = impl.estimate_point(scene, profile, strategy, point, spp, args.seed)
     if args.json:
         print(json.dumps(estimate.as_json()))
     else:

@@ -22,7 +22,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--spp", type=int, default=4096, help="ground-truth samples per pixel (default: %(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
     parser.add_argument("--columns", type=int, default=256, help="pixels across the edge (default: %(default)s)")
-    parser.add_argument("--rows", type=int, default=4, help="rows averaged into the ESF (default: %(default)s)")
+    parser.add_argument("--rows", type=int, default=4, help="rows' worth of samples in the ESF: the one row rendered takes rows x spp samples per pixel "
+                             "(default: %(default)s)")
     add_ground_truth_options(parser)
 
 
@@ -33,8 +34,8 @@ def run(args) -> int:
     fit, scene, result = fit_medium(medium, args.spp, args.seed, cache_dir_from(args), args.columns, args.rows,
                                     args.roulette, progress=True)
     comments = ["fitted by bssrdf-bench fit-profile to the volpath edge-spread function of the plane scene",
-                f"medium {medium.spec}; {args.columns}x{args.rows} px over {scene.camera.width:.6g} mm, "
-                f"{args.spp} spp, seed {args.seed}, variant {result.extra.get('variant')}",
+                f"medium {medium.spec}; {args.columns} px over {scene.camera.width:.6g} mm, "
+                f"{args.rows} x {args.spp} spp, seed {args.seed}, variant {result.extra.get('variant')}",
                 f"chi2/dof (R, G, B) {np.round(fit.chi2_per_dof, 3).tolist()}; "
                 f"rms residual {[float(f'{r:.4g}') for r in fit.rms_residual]} "
                 f"vs rms noise {[float(f'{r:.4g}') for r in fit.rms_noise]}",

@@ -19,11 +19,12 @@ from bssrdf_bench.commands.ground_truth import add_ground_truth_options, cache_d
 from impl_mitsuba.fit import fit_medium, profile_toml
 from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.medium import parse_medium
+from impl_mitsuba.strip import marginal
 from bssrdf_api.exr import write_exr
 from reference.profile import parse_profile
 from bssrdf_api.results import RenderResult
 from reference.strategy import Strategy
-from reports.metrics import RELMSE_EPSILON, relmse, ssim
+from metrics.job import RELMSE_EPSILON, relmse, ssim
 from bssrdf_api.errors import InputError
 from bssrdf_api.files import write_text_atomic
 from bssrdf_api.scene import BUILTIN_SCENES, load_scene
@@ -63,13 +64,17 @@ def signed_relative_error(img, ref, mask, epsilon=RELMSE_EPSILON):
 BLOCK = 8  # pixels per side of the blocks of `block_chi2`
 
 
-def block_chi2(img, var_img, ref, var_ref, mask, block=BLOCK) -> float:
+def block_chi2(img, var_img, ref, var_ref, mask, block=BLOCK, ref_rows_shared=1) -> float:
     """Mean z^2 of the differences of block x block pixel means (blocks wholly in the mask).
 
     Per-pixel Monte Carlo estimates far from the light are skewed (rare large
     samples: a pixel's mean and its sample variance rise together), which
     inflates the per-pixel mean z^2 even without bias; block means are close to
     Gaussian, so this is about 1 when the two images agree within their noise.
+    `var_ref` is the reference's true per-pixel variance; where
+    `ref_rows_shared` rows repeat the same samples (a strip: `impl_mitsuba.strip`),
+    the ``min(block, ref_rows_shared)`` rows of a block column that share them
+    multiply its block-mean variance by that many.
     """
     h, w = (mask.shape[0] // block) * block, (mask.shape[1] // block) * block
 
@@ -80,17 +85,24 @@ def block_chi2(img, var_img, ref, var_ref, mask, block=BLOCK) -> float:
     if not full.any():
         return math.nan
     diff = blocks(img - ref).mean(axis=(1, 3))
-    var = blocks(var_img + var_ref).sum(axis=(1, 3)) / block**4
+    var = (blocks(var_img).sum(axis=(1, 3)) + min(block, ref_rows_shared) * blocks(var_ref).sum(axis=(1, 3))) / block**4
     used = full[..., None] & (var > 0)
     return float((diff[used] ** 2 / var[used]).mean()) if used.any() else math.nan
 
 
 def compare(bssrdf: RenderResult, gt: RenderResult) -> tuple[dict, np.ndarray, np.ndarray]:
-    """Metrics of the BSSRDF image L/pi against the ground truth, and the error maps (signed relative, z)."""
+    """Metrics of the BSSRDF image L/pi against the ground truth, and the error maps (signed relative, z).
+
+    A ground truth rendered as one repeated row (`impl_mitsuba.strip`) enters
+    with its row's true per-pixel variance; the block chi^2 counts the rows
+    that share its samples (`block_chi2`).
+    """
     img, var = bssrdf.mean / math.pi, bssrdf.var / math.pi**2
+    _, _, shared = marginal(gt)
+    gt_var = gt.var / shared
     mask = gt.mask & bssrdf.mask
     rel = signed_relative_error(img, gt.mean, mask)
-    total = var + gt.var
+    total = var + gt_var
     z = np.where(mask[..., None] & (total > 0), (img - gt.mean) / np.sqrt(np.where(total > 0, total, 1.0)), 0.0)
     used = mask[..., None] & (total > 0)
     worst = np.unravel_index(np.argmax(np.abs(rel).max(axis=-1)), mask.shape)
@@ -100,10 +112,11 @@ def compare(bssrdf: RenderResult, gt: RenderResult) -> tuple[dict, np.ndarray, n
         "max_abs_relative_error": float(np.abs(rel[worst]).max()),
         "max_error_pixel": [int(worst[0]), int(worst[1])],
         "chi2_per_pixel": float((z[used] ** 2).mean()) if used.any() else math.nan,
-        "chi2_per_block": block_chi2(img, var, gt.mean, gt.var, mask),
+        "chi2_per_block": block_chi2(img, var, gt.mean, gt_var, mask, ref_rows_shared=shared),
         "fraction_beyond_3_sigma": float((np.abs(z[used]) > 3).mean()) if used.any() else math.nan,
-        "gt_relative_stderr_median": float(np.median(np.sqrt(gt.var[mask]) / np.maximum(gt.mean[mask], 1e-12)))
+        "gt_relative_stderr_median": float(np.median(np.sqrt(gt_var[mask]) / np.maximum(gt.mean[mask], 1e-12)))
         if mask.any() else math.nan,
+        "gt_rows_sharing_samples": shared,
     }
     return metrics, rel, z
 

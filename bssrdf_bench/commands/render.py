@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 from importlib.metadata import version
 
+from bssrdf_api.contract import render_checked
 from bssrdf_api.registry import implementation
 from bssrdf_bench.options import add_sampling, add_scene_profile, add_strategy, spp_from, strategy_from
 from bssrdf_api.exr import write_exr
@@ -44,9 +45,10 @@ def run(args) -> int:
         raise InputError("--threads", f"must be >= 1, got {args.threads}")
     scene, profile = load_scene(args.scene), parse_profile(args.profile)
     strategy, spp = strategy_from(args), spp_from(args)
-    result = implementation(args.impl).render(scene, profile, strategy, spp, args.seed, progress=True,
-                                              threads=args.threads)
-    write_exr(out, result.channels(), metadata(scene, profile, strategy, spp, args.seed, args.impl))
+    result = render_checked(args.impl, implementation(args.impl), scene, profile, strategy, spp, args.seed,
+                            threads=args.threads, progress=True)
+    meta = {**metadata(scene, profile, strategy, spp, args.seed, args.impl), **result.metadata()}
+    write_exr(out, result.channels(), meta)
     seen = int(result.mask.sum())
     print(f"{out}: {scene.name} {profile.name} {strategy.name} ({args.impl}, {spp} spp), "
           f"{seen} pixels seen, {result.seconds:.2f} s, {result.probe_rays} probe rays")

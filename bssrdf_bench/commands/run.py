@@ -41,10 +41,9 @@ def _pool(args):
 
 def _report(store_path: Path, run_id: str) -> str | None:
     """The run's report beside the store, or None (with the reason on stderr) if it fails."""
-    from reports.site import write_report
-
     out_dir = store_path.parent / "reports" / run_id
     try:
+        from reports.site import write_report
         path = write_report(store_path, run_id, out_dir, baseline=None)
     except Exception as exc:  # noqa: BLE001 - the results are stored; a report failure must not hide the run id
         print(f"bssrdf-bench run: report not written: {type(exc).__name__}: {exc}", file=sys.stderr)
@@ -75,9 +74,9 @@ def run(args) -> int:
         reader = Store(args.store, create=False)  # a run to resume must exist: create nothing otherwise
         reader.run(args.resume, field="--resume")
         reader.close()
-    store = Store(args.store)
-    pool = _pool(args)
+    pool = _pool(args)  # on a cluster, refused unless every worker runs this code (suites/versions.py)
     try:
+        store = Store(args.store)
         if not args.json:
             print(f"suite {suite.name}: {len(suite.jobs)} jobs on {pool.describe()}, store {store.path}")
         summary = run_suite(suite, store, pool, resume=args.resume)

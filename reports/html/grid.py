@@ -10,13 +10,17 @@ import json
 import math
 
 import numpy as np
+from markupsafe import Markup
 
-from reports.html import esc, fmt
-from reports.images import (RELATIVE_EPS, bias_map, colour_table, encode_array, half_scale, load_job_images,
-                            relative_error)
+from metrics.flip import flip_map
+from reports.html.format import fmt
+from reports.html.templates import render
+from reports.images import (COLOUR_MAPS, RELATIVE_EPS, bias_map, colour_table, encode_array, half_scale, relative_error,
+                            row_images)
 
 VAR_DECADES = 4  # the variance colour bar spans at most this many decades
-COLUMNS = [("mean", "Mean"), ("var", "Variance of the mean"), ("err", "Relative error"), ("sig", "Significant bias")]
+COLUMNS = [("mean", "Mean"), ("var", "Variance of the mean"), ("err", "Relative error"), ("sig", "Significant bias"),
+           ("flip", "FLIP (HDR)")]
 
 
 def group_key(row) -> tuple[str, str, str]:
@@ -62,8 +66,7 @@ def load_rows(rows: list, store_dir) -> list:
             out.append(str(row.get("error") or "no image"))
             continue
         try:
-            out.append(load_job_images(store_dir, row["image_path"],
-                                       row["exact_path"] if isinstance(row.get("exact_path"), str) else None))
+            out.append(row_images(store_dir, row))
         except ValueError as exc:  # InputError: unreadable EXR
             out.append(str(exc))
     return out
@@ -81,8 +84,8 @@ def grid_data(labels: list[str], images: list, spps: list[int], alpha: float) ->
     ``images`` holds a `JobImages` or an error text per row. Per row the data has: ``mean``
     (float16, times ``meanScale``), ``logVar`` (float16 log10 of the variance of the mean),
     ``err`` (float16 channel mean of `relative_error`), ``sig`` (int8 sign of a significant
-    bias, `bias_map`), ``mask``, and ``ref``, an index into ``refs`` (float32 references,
-    each stored once).
+    bias, `bias_map`), ``flip`` (float16 HDR-FLIP map, metrics/flip.py), ``mask``, and ``ref``, an
+    index into ``refs`` (float32 references, each stored once).
     """
     out_rows = [{"label": label} if not isinstance(im, str) else {"label": label, "error": im}
                 for label, im in zip(labels, images)]
@@ -113,6 +116,8 @@ def grid_data(labels: list[str], images: list, spps: list[int], alpha: float) ->
             item.update(ref=refs[ref_bytes], err=encode_array(np.where(im.mask, err, 0.0), np.float16),
                         sig=encode_array(bm.sign, np.int8), sigCount=int(np.count_nonzero(bm.sign)),
                         alphaPixel=bm.alpha_pixel, pixels=int(im.mask.sum()), untested=bm.untested)
+            fmap = flip_map(im.mean, im.ref, im.mask)  # metrics/flip.py; None for a black reference
+            item.update(flip=encode_array(np.where(im.mask, 0.0 if fmap is None else fmap, 0.0), np.float16))
             errors.append(np.abs(err[im.mask]))
     v = np.concatenate(variances) if variances else np.array([])
     var_range = [-6.0, 0.0]
@@ -129,7 +134,7 @@ def grid_data(labels: list[str], images: list, spps: list[int], alpha: float) ->
 
 def colour_maps_js() -> str:
     """The colour tables the page uses, as a script (the colour bar PNGs use the same tables)."""
-    maps = {name: colour_table(name).reshape(-1).tolist() for name in ("viridis", "rdbu")}
+    maps = {name: colour_table(name).reshape(-1).tolist() for name in COLOUR_MAPS}
     return f"BENCH.colourMaps = {json.dumps(maps)};\n"
 
 
@@ -139,63 +144,18 @@ def scene_js(index: int, data: dict) -> str:
     return f"BENCH.addScene({index}, {text});\n"
 
 
-def _row_label(row, item) -> str:
+def row_facts(row) -> str:
+    """The small print under a grid row's label: spp, seed and seconds where known."""
     bits = [f"{int(row['spp'])} spp"]
     if isinstance(row.get("seed"), (int, float)) and not math.isnan(row["seed"]):
         bits.append(f"seed {int(row['seed'])}")
     if isinstance(row.get("seconds"), (int, float)) and not math.isnan(row["seconds"]):
         bits.append(f"{fmt(row['seconds'])} s")
-    sig = ""
-    if "sigCount" in item:
-        cls = "bad" if item["sigCount"] else "good"
-        sig = f'<br><span class="{cls}">{item["sigCount"]} / {item["pixels"]} px biased</span>'
-        if item["untested"]:
-            sig += f'<br><small>{item["untested"]} px·ch. untested (zero variance, or too few samples for a t test)</small>'
-    return (f'<div class="rowlabel" data-row="{{r}}"><kbd>{{key}}</kbd> <b>{esc(row["impl"])}</b><br>'
-            f'<span class="strategy">{esc(row["strategy"])}</span><br><small>{esc(" · ".join(bits))}</small>{sig}</div>')
+    return " · ".join(bits)
 
 
-def _colour_bar(data: dict, kind: str) -> str:
-    if kind == "var":
-        lo, hi = data["varRange"]
-        return (f'<div class="cbar"><img src="static/cbar-viridis.png" alt="variance colour bar">'
-                f'<div class="ticks"><span>≤{fmt(10 ** lo, 2)}</span><span>{fmt(10 ** ((lo + hi) / 2), 2)}</span>'
-                f'<span>{fmt(10 ** hi, 2)}</span></div><small>variance of the mean, log scale</small></div>')
-    if kind == "err":
-        r = data["errRange"]
-        return (f'<div class="cbar"><img src="static/cbar-rdbu.png" alt="error colour bar">'
-                f'<div class="ticks"><span>−{fmt(r, 2)}</span><span>0</span><span>+{fmt(r, 2)}</span></div>'
-                f'<small>(img − ref)/√(ref² + {data["eps"]:g})</small></div>')
-    if kind == "sig":
-        return ('<div class="cbar legend"><span class="sw pos"></span> too bright <span class="sw neg"></span> too dark '
-                f'<span class="sw none"></span> not significant<br><small>two-sided t test per pixel-channel, Šidák over them, '
-                f'family α = {data["alpha"]:g}</small></div>')
-    return '<div class="cbar legend"><small>exposure: slider or <kbd>e</kbd>/<kbd>E</kbd></small></div>'
-
-
-def scene_html(index: int, title: tuple[str, str, str], rows: list, data: dict) -> str:
+def scene_html(index: int, title: tuple[str, str, str], rows: list, data: dict) -> Markup:
     """The grid section of one scene: panels (filled by the page's script), colour bars, flip view, hover table."""
     scene, profile, _ = title
-    cells = ['<div class="colhead"></div>'] + [f'<div class="colhead">{esc(name)}</div>' for _, name in COLUMNS]
-    for r, (row, item) in enumerate(zip(rows, data["rows"])):
-        cells.append(_row_label(row, item).replace("{r}", str(r)).replace("{key}", str(r + 1) if r < 9 else "·"))
-        if "error" in item:
-            cells.append(f'<div class="failed" style="grid-column: span {len(COLUMNS)}">{esc(item["error"])}</div>')
-            continue
-        for c, (kind, _) in enumerate(COLUMNS):
-            if kind in ("err", "sig") and "err" not in item:
-                cells.append('<div class="panel empty">no exact value or ground truth</div>')
-                continue
-            cells.append(f'<div class="panel" data-row="{r}" data-col="{c}" data-kind="{kind}"><div class="view">'
-                         f'<canvas width="{data["w"]}" height="{data["h"]}"></canvas><div class="marker"></div></div></div>')
-    cells.append("<div></div>")
-    cells.extend(_colour_bar(data, kind) for kind, _ in COLUMNS)
-    return (f'<section class="scene" id="scene-{index}" data-scene="{index}">'
-            f'<h3>{esc(scene)} <span class="profile">· {esc(profile)}</span> '
-            f'<small>{data["w"]}×{data["h"]} px</small></h3><div class="scene-body">'
-            f'<div class="grid" style="--aspect: {data["w"]} / {data["h"]}">{"".join(cells)}</div>'
-            f'<div class="side"><div class="flip-title"></div>'
-            f'<div class="panel big" data-row="0" data-col="0" data-kind="mean"><div class="view">'
-            f'<canvas width="{data["w"]}" height="{data["h"]}"></canvas><div class="marker"></div></div></div>'
-            f'</div></div><div class="pixel"><div class="pixel-title">hover a panel to read its pixel in every row'
-            f'</div><table class="pixel-values"></table></div></section>')
+    return render("grid.html", index=index, scene=scene, profile=profile, data=data, columns=COLUMNS,
+                  rows=[(row, item, row_facts(row)) for row, item in zip(rows, data["rows"])])

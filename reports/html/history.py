@@ -6,9 +6,11 @@ import math
 
 import numpy as np
 
-from reports.html import esc, table
+from markupsafe import Markup
+
+from reports.html.format import value
 from reports.html.grid import groups, select_rows
-from reports.html.tables import value
+from reports.html.templates import render
 from reports.plots import colour, trend_svg
 
 TRENDS = [("relmse", "relMSE"), ("ttuv", "TTUV (var·s)"), ("probe_rays_per_s", "probe rays/s")]
@@ -37,24 +39,15 @@ def trend_series(history: list[tuple[dict, object]], metric: str) -> list[dict]:
     return [{"label": label, "x": xs, "y": ys, "colour": colour(k)} for k, (label, (xs, ys)) in enumerate(sorted(per.items()))]
 
 
-def history_section(history: list[tuple[dict, object]], subjects: dict) -> str:
+def history_section(history: list[tuple[dict, object]], subjects: dict) -> Markup:
     """Trend plots over the runs and a table of them; ``subjects`` maps a commit to its git subject line."""
     names = [str(run.get("started_at") or run["run_id"]) for run, _ in history]
     plots = []
     for metric, label in TRENDS:
         series = trend_series(history, metric)
         if any(s["x"] for s in series):
-            plots.append(f"<figure><figcaption>{esc(label)}, geometric mean over scenes</figcaption>"
-                         f"{trend_svg(series, names, label)}</figure>")
-    legend = "".join(f'<span class="swatch" style="background:{s["colour"]}"></span>{esc(s["label"])} &nbsp; '
-                     for s in trend_series(history, TRENDS[0][0]))
-    rows = []
-    for run, results in reversed(history):
-        commit = str(run.get("git_commit") or "")
-        failed = int((results["status"] != "ok").sum()) if len(results) else 0
-        rows.append([esc(run.get("started_at")), f'<td class="mono">{esc(run["run_id"])}</td>', esc(run.get("status")),
-                     f'<td class="mono">{esc(commit[:10])}{" +dirty" if run.get("git_dirty") else ""}</td>',
-                     esc(subjects.get(commit, "")), f'<td class="num">{len(results) - failed}</td>',
-                     f'<td class="num{" bad" if failed else ""}">{failed}</td>'])
-    return (f'<div class="plots">{"".join(plots)}</div><p>{legend}</p>' if plots else "") + table(
-        ["started", "run", "status", "commit", "subject", "ok jobs", "failed"], rows)
+            plots.append((label, trend_svg(series, names, label)))
+    runs = [(run, int((results["status"] != "ok").sum()) if len(results) else 0, len(results))
+            for run, results in reversed(history)]
+    return render("history.html", plots=plots, legend=trend_series(history, TRENDS[0][0]), runs=runs,
+                  subjects=subjects)

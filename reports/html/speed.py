@@ -12,9 +12,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from markupsafe import Markup
 
-from reports.html import esc, fmt, table
-from reports.html.tables import biased, value
+from reports.html.format import value
+from reports.html.tables import biased
+from reports.html.templates import render
 from reports.plots import bars_svg, colour, loglog_svg
 
 
@@ -39,35 +41,28 @@ def efficiency(series: dict) -> tuple[float, float]:
     return float(np.median(y * np.sqrt(x))), slope
 
 
-def speed_section(groups: list[tuple[tuple[str, str], object, list]]) -> str:
-    """One figure per scene (curves + TTUV bars) and a table of each curve's efficiency."""
-    figures = []
-    for (scene, profile), jobs, grid_rows in groups:
-        series = convergence_series(jobs)
-        ok_rows = [r for r in grid_rows if r["status"] == "ok"]
-        labels = sorted({s["label"] for s in series} | {f"{r['impl']} · {r['strategy']}" for r in ok_rows})
-        palette = {label: colour(i) for i, label in enumerate(labels)}
-        for s in series:
-            s["colour"] = palette[s["label"]]
-        title = f"{esc(scene)} · {esc(profile)}"
-        parts = []
-        if series:
-            parts.append(f"<figure><figcaption>{title}: RMSE against exact vs wall time</figcaption>"
-                         f"{loglog_svg(series, 'wall time (s)', 'RMSE')}</figure>")
-            eff = [efficiency(s) for s in series]
-            best = min(e[0] for e in eff)
-            rows = [[f'<span class="swatch" style="background:{s["colour"]}"></span>{esc(s["label"])}',
-                     f'<td class="num">{len(s["x"])}</td>', f'<td class="num{" best" if e[0] == best else ""}">{fmt(e[0])}</td>',
-                     f'<td class="num">{fmt(e[0] / best)}×</td>', f'<td class="num">{fmt(e[1], 2)}</td>']
-                    for s, e in zip(series, eff)]
-            parts.append(f'<figure><figcaption>{title}: efficiency (error after one second)</figcaption>'
-                         f'{table(["curve", "points", "RMSE·√s", "vs best", "slope"], rows)}</figure>')
-        if ok_rows:
-            parts.append(f"<figure><figcaption>{title}: time to unit variance (lower is better)</figcaption>"
-                         + bars_svg([f"{r['impl']} · {r['strategy']}{' (biased)' if biased(r) else ''}" for r in ok_rows],
-                                    [value(r, "ttuv") for r in ok_rows],
-                                    [palette[f"{r['impl']} · {r['strategy']}"] for r in ok_rows],
-                                    "TTUV = mean variance × seconds") + "</figure>")
-        if parts:
-            figures.append('<div class="plots">' + "".join(parts) + "</div>")
-    return "".join(figures)
+def scene_speed(scene: str, profile: str, jobs, grid_rows: list) -> dict:
+    """One scene's curves (with their colours and efficiencies) and its TTUV bars."""
+    series = convergence_series(jobs)
+    ok_rows = [r for r in grid_rows if r["status"] == "ok"]
+    labels = sorted({s["label"] for s in series} | {f"{r['impl']} · {r['strategy']}" for r in ok_rows})
+    palette = {label: colour(i) for i, label in enumerate(labels)}
+    for s in series:
+        s["colour"] = palette[s["label"]]
+    eff = [efficiency(s) for s in series]
+    out = {"title": f"{scene} · {profile}", "rows": [(s, *e) for s, e in zip(series, eff)],
+           "best": min((e[0] for e in eff), default=None), "curves": None, "bars": None}
+    if series:
+        out["curves"] = loglog_svg(series, "wall time (s)", "RMSE")
+    if ok_rows:
+        out["bars"] = bars_svg([f"{r['impl']} · {r['strategy']}{' (biased)' if biased(r) else ''}" for r in ok_rows],
+                               [value(r, "ttuv") for r in ok_rows],
+                               [palette[f"{r['impl']} · {r['strategy']}"] for r in ok_rows], "TTUV = mean variance × seconds")
+    return out
+
+
+def speed_section(groups: list[tuple[tuple[str, str], object, list]]) -> Markup:
+    """One figure per scene (curves + TTUV bars) and a table of each curve's efficiency; empty when no
+    scene has either."""
+    scenes = [scene_speed(scene, profile, jobs, rows) for (scene, profile), jobs, rows in groups]
+    return render("speed.html", scenes=[s for s in scenes if s["curves"] or s["bars"]])

@@ -1,21 +1,30 @@
 """The report's one Jinja2 environment: templates under ``reports/templates/``, autoescaped.
 
 ``render("name.html", **context)`` returns a `markupsafe.Markup`, so a section's
-HTML can be placed in another template without being escaped twice.
+HTML can be placed in another template without being escaped twice. Templates
+see the filter ``fmt`` and the functions ``value``, ``is_best`` and ``isfinite``
+(`reports.html.format`); None is written as nothing.
 """
 
 from __future__ import annotations
 
 import functools
+import math
 
 from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
 from markupsafe import Markup
 
+from reports.html.format import fmt, is_best, value
+
 
 @functools.cache
 def environment() -> Environment:
-    return Environment(loader=PackageLoader("reports", "templates"), autoescape=select_autoescape(["html"]),
-                       undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+    env = Environment(loader=PackageLoader("reports", "templates"), autoescape=select_autoescape(["html", "svg"]),
+                      undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
+                      finalize=lambda v: "" if v is None else v)
+    env.filters["fmt"] = fmt
+    env.globals.update(value=value, is_best=is_best, isfinite=math.isfinite)
+    return env
 
 
 def render(name: str, **context) -> Markup:

@@ -3,8 +3,8 @@
 (function () {
   "use strict";
   const B = (window.BENCH = { scenes: {}, colourMaps: null, exposure: 0, active: null, ready: false });
-  const COLS = ["mean", "var", "err", "sig"];
-  const COL_NAMES = ["Mean", "Variance", "Relative error", "Significant bias"];
+  const COLS = ["mean", "var", "err", "sig", "flip"];
+  const COL_NAMES = ["Mean", "Variance", "Relative error", "Significant bias", "FLIP"];
   B.addScene = function (i, data) { B.scenes[i] = data; };
 
   function decode(b64, Type) {
@@ -29,14 +29,14 @@
       row._a = {
         mean: half(row.mean, row.meanScale, false), var: half(row.logVar, 1, true), mask: decode(row.mask, Uint8Array),
         ref: row.ref !== undefined ? d._refs[row.ref] : null, err: row.err ? half(row.err, 1, false) : null,
-        sig: row.sig ? decode(row.sig, Int8Array) : null };
+        sig: row.sig ? decode(row.sig, Int8Array) : null, flip: row.flip ? half(row.flip, 1, false) : null };
     }
     return row._a;
   }
   // scale by 2^exposure, clip, sRGB (reports.metrics.srgb_encode)
   function srgb(x) { x = x < 0 ? 0 : x > 1 ? 1 : x; return x <= 0.0031308 ? 12.92 * x : 1.055 * Math.pow(x, 1 / 2.4) - 0.055; }
-  function lut(name, t, out, o) {
-    const m = B.colourMaps[name], i = 3 * Math.max(0, Math.min(255, Math.round(t * 255)));
+  function lut(name, t, out, o) {  // matplotlib's lookup: entry floor(t * N), clipped to [0, N - 1]
+    const m = B.colourMaps[name], n = m.length / 3, i = 3 * Math.max(0, Math.min(n - 1, Math.floor(t * n)));
     out[o] = m[i]; out[o + 1] = m[i + 1]; out[o + 2] = m[i + 2];
   }
 
@@ -59,6 +59,8 @@
         lut("viridis", v > 0 ? (Math.log10(v) - lo) / (hi - lo) : 0, px, o);
       } else if (kind === "err") {
         lut("rdbu", 0.5 + 0.5 * a.err[p] / d.errRange, px, o);
+      } else if (kind === "flip") {  // HDR-FLIP in [0, 1] (reports/flip.py)
+        lut("magma", a.flip[p], px, o);
       } else {  // significant bias over a dimmed grey copy of the mean
         const s = a.sig[p];
         if (s > 0) { px[o] = 230; px[o + 1] = 60; px[o + 2] = 50; }
@@ -89,7 +91,7 @@
       if (!rows.length) return;
       row = Math.max(0, Math.min(d.rows.length - 1, row));
       if (d.rows[row].error) return;
-      col = (col + 4) % 4;
+      col = (col + COLS.length) % COLS.length;
       if (col >= 2 && !d.rows[row].err) col = col === 2 ? 1 : 0;
       S.flip = { row, col };
       big.dataset.row = row; big.dataset.col = col; big.dataset.kind = COLS[col];

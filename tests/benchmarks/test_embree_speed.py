@@ -1,4 +1,4 @@
-"""Speed of the fast path (issue 3, item 5), one benchmark per figure of `bssrdf-bench bench`.
+"""Speed of the fast path (issues 3 and 15), one benchmark per figure of `bssrdf-bench bench`.
 
 Small workloads, so that `make test` (``--benchmark-disable``: one round each)
 stays quick; `make bench` times them for real. The figures that are ratios go
@@ -7,28 +7,31 @@ to ``extra_info``; no test asserts a time.
 
 from __future__ import annotations
 
-import json
 import os
 import time
 
 import numpy as np
 import pytest
 
-from impl_numpy.bench import embree_throughput, mitsuba_throughput, probe_segments
+from bssrdf_api.rng import rng_for
+from bssrdf_bench.mitsuba_rays import mitsuba_throughput
+from impl_numpy import embree_scene
+from impl_numpy.bench import DEFAULT, embree_throughput, probe_segments, render_figures, warm_up
+from impl_numpy.estimator import sample_values
+from impl_numpy.primary import shading_points
+from impl_numpy.probes import shading_frames
 from impl_numpy.render import render
 from reference.profile import parse_profile
 from reference.render import render as reference_render
 from reference.strategy import Strategy
-from bssrdf_api.scene import load_scene, parse_scene
+from bssrdf_api.scene import load_scene
 
 THREADS = os.cpu_count() or 1
 MAIN = ("mis-uniform/mis/all", "mis-pbrt/single/uniform-one", "normal/mis/reservoir-4", "uniform-disk")
 
 
 def _crop(name: str, pixels: int):
-    data = json.loads(json.dumps(load_scene(name).canonical))
-    data["camera"]["resolution"] = [pixels, pixels]
-    return parse_scene(data, source=f"{name}@{pixels}")
+    return load_scene(name).with_resolution((pixels, pixels))
 
 
 @pytest.fixture(scope="module")
@@ -55,14 +58,60 @@ def test_mitsuba_llvm_throughput(benchmark, segments):
     assert abs(detail["crossings"] - embree["crossings"]) <= 1e-3 * embree["crossings"]
 
 
-@pytest.mark.parametrize("strategy", MAIN)
-def test_samples_per_second(benchmark, strategy):
-    """(c) and (d): a whole render per strategy; samples/s and the share of thread time inside Embree."""
+@pytest.fixture(scope="module")
+def corner():
     scene, profile = _crop("corner", 32), parse_profile("gaussian:v=0.01")
-    result = benchmark(lambda: render(scene, profile, Strategy.parse(strategy), 16, 0, threads=THREADS))
-    samples = int(result.mask.sum()) * 16
-    benchmark.extra_info.update(samples=samples, samples_per_s=samples / result.seconds,
-                                ray_time_share=result.extra["ray_cpu_seconds"] / result.extra["job_cpu_seconds"])
+    warm_up(scene, [profile, parse_profile("skin")], threads=THREADS)  # numba kernels compiled before timing
+    return scene, profile
+
+
+@pytest.mark.parametrize("strategy", MAIN)
+def test_samples_per_second(benchmark, corner, strategy):
+    """(c), (d) and issue 15's `outside_embree_us_per_sample`: a whole render per strategy; samples/s,
+    the share of thread time inside Embree, and the process CPU time per sample outside it."""
+    scene, profile = corner
+    runs = []
+
+    def timed():
+        start = time.process_time()
+        result = render(scene, profile, Strategy.parse(strategy), 64, 0, threads=THREADS)
+        runs.append(render_figures(result, time.process_time() - start))
+
+    benchmark(timed)
+    figures = min(runs, key=lambda f: f["cpu_seconds"])  # the round least disturbed by other work
+    benchmark.extra_info.update({k: figures[k] for k in ("samples", "samples_per_s", "ray_time_share",
+                                                         "outside_embree_us_per_sample")})
+    assert 0 < figures["ray_time_share"] < 1
+
+
+def _recorded_rays(scene, profile, samples: int):
+    """Every Embree call (scene, origins, directions, tfar, occluded) of `samples` samples of the
+    default strategy on the scene's seen pixels, recorded as `sample_values` makes them."""
+    points, normals, mask, ctx = shading_points(scene, profile)
+    P = np.resize(points[mask], (samples, 3))
+    frames = shading_frames(np.resize(normals[mask], (samples, 3)))
+    calls, run = [], embree_scene._run
+    embree_scene._run = lambda *args: calls.append(args) or run(*args)
+    try:
+        batch = sample_values(ctx, DEFAULT, P, frames, rng_for(0, "rays"))
+    finally:
+        embree_scene._run = run
+    return calls, batch
+
+
+def test_ray_only_bound(benchmark, corner):
+    """Issue 15's `ray_only_bound_samples_per_s`: the Embree calls of 8192 samples replayed alone
+    (one thread), so the samples/s the rays by themselves allow; `bench` gets the same figure from a
+    render's CPU time inside those calls."""
+    calls, batch = _recorded_rays(*corner, 8192)
+    benchmark(lambda: [embree_scene._run(s, o, d, t.copy() if isinstance(t, np.ndarray) else t, occ)
+                       for s, o, d, t, occ in calls])
+    rays = batch.probe_rays + batch.shadow_rays
+    assert rays == sum(len(o) for _, o, _, _, _ in calls)
+    if benchmark.stats is not None:  # None under --benchmark-disable
+        seconds = benchmark.stats.stats.min
+        benchmark.extra_info.update(rays=rays, ray_only_bound_samples_per_s=8192 / seconds,
+                                    mrays_per_s=rays / seconds / 1e6)
 
 
 @pytest.mark.parametrize("lobe", ["mis", "single"])

@@ -5,7 +5,7 @@ resolution, so it is measured on coarse geodesic spheres, where it is
 resolved, and extrapolated with its order: the mesh differs from the sphere
 by O(chord error), so bias / chord error tends to a constant. Run as
 
-    python -m impl_numpy.tessellation_bias [--spp N]
+    python -m tools.tessellation_bias [--spp N]
 
 to print one line per subdivision: n, chord error, relative bias +- its
 standard error, and bias / chord error.

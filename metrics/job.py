@@ -4,7 +4,9 @@ Every function takes plain arrays: an estimate ``mean`` (H, W, 3), its
 per-pixel variance of the mean ``var`` (H, W, 3), a reference image ``ref``
 (the exact value or a ground truth) and a boolean ``mask`` (H, W). The
 statistics are taken over the masked pixel-channels. `job_metrics` gathers
-them under the metric names of docs/ARCHITECTURE.md.
+them under the metric names of docs/ARCHITECTURE.md as a short composition:
+`bias_metrics` (metrics/bias.py), `variance_metrics` (metrics/variance_verdict.py) and
+the image comparisons. docs/statistics.md states every test's rates.
 """
 
 from __future__ import annotations
@@ -12,22 +14,28 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import stats
 from skimage.metrics import structural_similarity
 
+from metrics import bias, variance_verdict
+from metrics.flip import flip
+from metrics.timing import TIMING_NAMES, timing
+from metrics.uniformity import UNIFORMITY_NAMES, uniformity
+
 RELMSE_EPSILON = 1e-2   # SPEC §6: relMSE = mean (img - ref)^2 / (ref^2 + eps)
-BIAS_ALPHA = 0.01       # family-wise false-positive rate of the bias test (Šidák over pixel-channels)
+BIAS_ALPHA = 0.01       # level of a job's bias test (and, through Holm in the store, of a whole run)
 CI_LEVEL = 0.95         # two-sided confidence level of the bias interval
 SSIM_SIGMA = 1.5        # SPEC §6, skimage Gaussian window
 SSIM_MIN_SIZE = 11      # skimage's window for sigma 1.5: 2 * int(3.5 * 1.5 + 0.5) + 1
 TONEMAP_PERCENTILE = 99.0
-MIN_PIXEL_TEST_SPP = 1024  # below, only the per-channel image tests (bias_test)
+MIN_PIXEL_TEST_SPP = 1024  # below, no per-pixel t test in the significance map (t_testable)
 MIN_EFFECTIVE_SAMPLES = 100  # pixel-channels with fewer (mean^2 / var) are not t-tested
 CONSTANT_SAMPLES = 1e-12  # a variance below (1e-12 mean)^2 is rounding: the samples were all equal
-REF_PRECISION = 2.0**-24  # relative rounding of a float32 reference (EXR cache)
 
-METRIC_NAMES = ("variance_mean", "bias", "bias_ci_low", "bias_ci_high", "bias_p_sidak", "bias_detected",
-                "rmse", "relmse", "ssim", "ttuv", "seconds", "probe_rays_per_s", "nan_count", "inf_count")
+METRIC_NAMES = ("variance_mean", "bias", "bias_ci_low", "bias_ci_high", "bias_stderr", "bias_p_sidak",
+                "bias_p_run", "bias_detected", "bias_mdb", "bias_batches", "variance_finite", "tail_index",
+                "tail_index_low", "tail_index_high", "max_sample_ratio", "min_denominator", "rmse", "relmse",
+                "ssim", "flip", "ttuv", "seconds", "probe_rays_per_s", "nan_count", "inf_count") \
+    + UNIFORMITY_NAMES + TIMING_NAMES
 
 
 def _masked(a: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -55,121 +63,61 @@ def variance_mean(var: np.ndarray, mask: np.ndarray) -> float:
     return float(v.mean())
 
 
-def bias(mean: np.ndarray, var: np.ndarray, ref: np.ndarray, mask: np.ndarray,
-         ref_var: np.ndarray | None = None, level: float = CI_LEVEL) -> tuple[float, float, float]:
-    """Mean signed error ``mean - ref`` over the masked pixel-channels, with its confidence interval.
+def bias_metrics(result, ref: np.ndarray, mask: np.ndarray, ref_var: np.ndarray | None = None,
+                 variance_finite: float = math.nan, alpha: float = BIAS_ALPHA, level: float = CI_LEVEL) -> dict:
+    """The bias of the image mean against `ref`: its interval, the job's p-value, the verdict and the MDB.
 
-    The pixels are independent estimates, so the variance of their average is
-    ``sum(var + ref_var) / n^2`` and the interval is normal: ``b ± z_{(1+level)/2} · se``.
-
-    Parameters
-    ----------
-    mean, var : (H, W, 3) arrays
-        The estimate and its variance of the mean.
-    ref : (H, W, 3) array
-        The exact image, or a ground truth whose own variance is ``ref_var``.
-    mask : (H, W) bool array
-    ref_var : (H, W, 3) array, optional
-        Variance of a noisy reference; zero for an exact one.
-    level : float
-        Two-sided confidence level.
-
-    Returns
-    -------
-    (bias, ci_low, ci_high) : tuple of float
-        The interval is NaN where the variance is undefined.
+    The test and interval are `metrics.bias` (the pooled channel covariance from 256 spp, batch
+    means below, the variance channels alone when the result has neither). ``bias`` is the mean
+    over masked pixel-channels of ``mean - ref``; the interval is ``bias ± q se`` with the
+    channels' covariance in ``se``. ``bias_p_run`` is the
+    p-value of a run of this one job (the store Holm-adjusts it over a run); ``bias_detected``
+    is ``bias_p_run < alpha``, NaN (not testable) when the variance verdict is infinite. With
+    too few effective samples (`metrics.bias.MIN_EFFECTIVE_SAMPLES`) only ``bias`` is given.
+    ``bias_mdb`` is the relative bias detected with 80% power at level `alpha`.
     """
-    d = _masked(mean, mask) - _masked(ref, mask)
-    if d.size == 0:
-        return math.nan, math.nan, math.nan
-    b = float(d.mean())
-    total_var = _masked(var, mask) + (0.0 if ref_var is None else _masked(ref_var, mask))
-    if not np.all(np.isfinite(total_var)):
-        return b, math.nan, math.nan
-    half = stats.norm.ppf(0.5 + level / 2) * math.sqrt(total_var.sum()) / d.size
-    return b, b - half, b + half
+    err = bias.image_error(result.mean, result.var, ref, mask, result.spp, ref_var,
+                           getattr(result, "batches", None), getattr(result, "cov", None))
+    if err is None:
+        d = _masked(result.mean, mask) - _masked(ref, mask)
+        return {"bias": float(d.mean()) if d.size and np.all(np.isfinite(d)) else math.nan}
+    b = float(err.d.mean())
+    p = bias.p_value(err)
+    if math.isnan(p):  # too few effective samples: the variance itself is unknown
+        return {"bias": b, "bias_batches": float(err.batches)}
+    se, q = bias.interval(err, level)
+    testable = variance_finite != 0.0
+    return {"bias": b, "bias_ci_low": b - q * se, "bias_ci_high": b + q * se, "bias_stderr": se,
+            "bias_p_sidak": p, "bias_p_run": p if testable else math.nan,
+            "bias_detected": float(p < alpha) if testable else math.nan,
+            "bias_mdb": bias.minimum_detectable_bias(err, alpha), "bias_batches": float(err.batches)}
+
+
+def variance_metrics(result, mask: np.ndarray) -> dict:
+    """The variance verdict (metrics.variance_verdict) from the result's tail, and its evidence.
+
+    ``variance_finite`` is 1 (finite), 0 (infinite) or NaN (unknown, or no tail in the result);
+    ``max_sample_ratio`` is the largest single sample over its pixel's mean; ``min_denominator``
+    the smallest axis-MIS denominator the implementation reports (NaN when it does not).
+    """
+    out = {name: math.nan if getattr(result, name, None) is None else float(getattr(result, name))
+           for name in ("max_sample_ratio", "min_denominator")}
+    if getattr(result, "tail", None) is None:
+        return out
+    alpha, lo, hi, _ = variance_verdict.tail_index(result.tail, int(np.sum(mask)) * result.spp)
+    return dict(out, variance_finite=variance_verdict.verdict(alpha, lo), tail_index=alpha, tail_index_low=lo,
+                tail_index_high=hi)
 
 
 def t_testable(mean: np.ndarray, var: np.ndarray, spp: int) -> np.ndarray:
-    """Where a per-pixel t test of the mean is trustworthy (see `bias_test`): spp >= 1024,
-    non-constant samples, and at least 100 effective samples ``mean^2 / var``."""
+    """Where a per-pixel t test of the mean is trustworthy (the report's significance map,
+    reports/images.py): spp >= 1024, non-constant samples, and at least 100 effective samples
+    ``mean^2 / var``. Below that, mostly-zero samples make the t statistic far more extreme than
+    the truth (a shadowed pixel that rarely probes the light)."""
     mean, var = np.asarray(mean, dtype=np.float64), np.asarray(var, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         return ((spp >= MIN_PIXEL_TEST_SPP) & (var > (CONSTANT_SAMPLES * mean) ** 2)
                 & (mean**2 / var >= MIN_EFFECTIVE_SAMPLES))
-
-
-def bias_test(mean: np.ndarray, var: np.ndarray, ref: np.ndarray, mask: np.ndarray, spp: int,
-              ref_var: np.ndarray | None = None, alpha: float = BIAS_ALPHA) -> tuple[float, bool]:
-    """Šidák-corrected test of ``mean == ref``, per pixel-channel and per channel over the image.
-
-    The tests, each two-sided, with ``s^2 = var + ref_var + (REF_PRECISION · ref)^2``
-    (the last term is the rounding of a reference stored as float32 EXR):
-
-    - per masked pixel-channel, Student t of ``d / s`` with ``spp - 1`` degrees
-      of freedom (the variance is estimated from the same samples);
-    - per channel, normal z of the image-mean error ``mean(d)`` over all masked
-      pixels, with variance ``sum(var + ref_var) / n^2 + (REF_PRECISION · mean|ref|)^2``
-      (a bias spread thinly over many pixels, or one in pixels the per-pixel
-      test leaves out).
-
-    The smallest p-value ``p_min`` over the ``m`` tests is corrected to
-    ``1 - (1 - p_min)^m`` (Šidák), so that an unbiased estimator is flagged
-    with probability ``alpha`` (family-wise false-positive rate 1% by default),
-    as in Mitsuba's and pbrt's statistical tests.
-
-    The t test needs near-normal sample means. Where the per-pixel samples are
-    mostly zero with a few large ones (a shadowed pixel that rarely probes the
-    light), the sample variance underestimates the spread and the test would
-    flag an unbiased estimator. So a pixel-channel is t-tested only with at
-    least ``MIN_EFFECTIVE_SAMPLES`` (100) effective samples ``mean^2 / var``
-    (for non-negative samples with k non-zero values of similar size this is
-    about k), and not when its samples are all equal (variance at rounding
-    level: at low spp a pixel that finds the light with probability 0.99 often
-    sees only equal samples). Below ``MIN_PIXEL_TEST_SPP`` (1024) no pixel is
-    t-tested: with 31 of 32 samples lit, the one unlit sample makes the t
-    statistic far more extreme than the binomial truth, and at 256 spp the
-    skewed samples of lobe mode `single` with skin still gave a false positive
-    (stability suite, reference, corner). Untested pixels still
-    enter the per-channel tests (which need 100 effective samples over the image).
-    Measured (tests/test_metrics.py): the family-wise rate stays near 1% for
-    per-sample coefficients of variation up to about 7; heavier tails (a few
-    hits per thousand samples) can still be flagged.
-
-    Parameters
-    ----------
-    mean, var, ref, mask, ref_var
-        As in `bias`.
-    spp : int
-        Samples per pixel of the estimate; the test needs ``spp >= 2``.
-    alpha : float
-        Family-wise false-positive rate.
-
-    Returns
-    -------
-    (p_sidak, detected) : tuple
-        ``(nan, False)`` when the test is undefined (spp < 2, no masked pixel, a NaN value).
-    """
-    m, r, v = _masked(mean, mask), _masked(ref, mask), _masked(var, mask)
-    noise = v + (0.0 if ref_var is None else _masked(ref_var, mask))
-    s2 = noise + (REF_PRECISION * r) ** 2
-    d = m - r
-    if spp < 2 or d.size == 0 or np.isnan(d).any() or not np.isfinite(s2).all():
-        return math.nan, False
-    testable = t_testable(m, v, spp)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        p_pixels = 2.0 * stats.t.sf(np.abs(d[testable]) / np.sqrt(s2[testable]), df=spp - 1)
-        # the reference's rounding is systematic over the image: it does not average out
-        s_image = np.sqrt(noise.sum(axis=0) / len(d) ** 2 + (REF_PRECISION * np.abs(r).mean(axis=0)) ** 2)
-        d_image = d.mean(axis=0)
-        z_image = np.where(s_image > 0, np.abs(d_image) / s_image, np.where(d_image == 0, 0.0, np.inf))
-        image_testable = m.mean(axis=0) ** 2 / (v.sum(axis=0) / len(d) ** 2) >= MIN_EFFECTIVE_SAMPLES
-    p = np.concatenate([p_pixels, 2.0 * stats.norm.sf(z_image[image_testable])])
-    if p.size == 0:
-        return math.nan, False
-    p_min = float(p.min())
-    p_sidak = -math.expm1(p.size * math.log1p(-p_min)) if p_min < 1 else 1.0  # 1 - (1 - p)^m, stable
-    return p_sidak, bool(p_sidak < alpha)
 
 
 def rmse(mean: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> float:
@@ -254,7 +202,8 @@ def job_metrics(result, reference_mean: np.ndarray | None, mask: np.ndarray,
     Parameters
     ----------
     result : bssrdf_api.results.RenderResult
-        The job's image.
+        The job's image; its optional batch means and tail feed the bias test and the variance
+        verdict (without them: the test falls back on the variance channels, the verdict is NaN).
     reference_mean : (H, W, 3) array or None
         The exact image or a ground truth; None gives NaN for the comparisons
         (bias, rmse, relmse, ssim).
@@ -267,7 +216,7 @@ def job_metrics(result, reference_mean: np.ndarray | None, mask: np.ndarray,
     -------
     dict[str, float]
         One float per name in `METRIC_NAMES`; ``bias_detected`` is 0.0 or 1.0
-        (NaN where the test is undefined).
+        (NaN where the test is undefined or the variance is not finite).
     """
     v = variance_mean(result.var, mask)
     nan_count, inf_count = nonfinite_counts(result.mean, result.var, result.spp)
@@ -275,11 +224,10 @@ def job_metrics(result, reference_mean: np.ndarray | None, mask: np.ndarray,
     out.update(variance_mean=v, ttuv=ttuv(v, result.seconds), seconds=float(result.seconds),
                probe_rays_per_s=rate(result.probe_rays, result.seconds),
                nan_count=float(nan_count), inf_count=float(inf_count))
+    out.update(variance_metrics(result, mask))
+    out.update(uniformity(result.mean, result.var, mask, result.spp), **timing(result))
     if reference_mean is not None:
-        b, lo, hi = bias(result.mean, result.var, reference_mean, mask, reference_var)
-        p, detected = bias_test(result.mean, result.var, reference_mean, mask, result.spp, reference_var)
-        out.update(bias=b, bias_ci_low=lo, bias_ci_high=hi, bias_p_sidak=p,
-                   bias_detected=math.nan if math.isnan(p) else float(detected),
-                   rmse=rmse(result.mean, reference_mean, mask), relmse=relmse(result.mean, reference_mean, mask),
-                   ssim=ssim(result.mean, reference_mean, mask))
+        out.update(bias_metrics(result, reference_mean, mask, reference_var, out["variance_finite"]))
+        out.update(rmse=rmse(result.mean, reference_mean, mask), relmse=relmse(result.mean, reference_mean, mask),
+                   ssim=ssim(result.mean, reference_mean, mask), flip=flip(result.mean, reference_mean, mask))
     return out

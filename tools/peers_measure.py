@@ -1,13 +1,14 @@
 """Measure the peer strategies against the talk's own on the Embree implementation (issue 8).
 
-    python -m impl_numpy.peers_measure [--spp 256] [--resolution 64] [--seed 0] [--threads N]
+    python -m tools.peers_measure [--spp 256] [--resolution 64] [--seed 0] [--threads N]
 
 For every scene (plane, sphere, corner, slab), profile (gaussian:v=0.01, skin)
 and strategy (pbrt-v3, cycles-2.8, appleseed, mis-uniform/mis/all,
 mis-pbrt/mis/all) it renders the camera view and prints one Markdown row:
 
 - bias: the image-mean error against `reference.exact.exact_image`, per channel, in % of
-  the exact image mean, ± its standard error ``sqrt(sum var) / n`` (pixels independent);
+  the exact image mean, ± its standard error (`metrics.bias.image_error`: from the batch
+  means when the render has them, else ``sqrt(sum var) / n`` with pixels independent);
 - z: the channel with the largest |bias| / se, in bold beyond the Šidák bound that keeps
   the family-wise false-positive rate of all rows' channel tests at 1%;
 - variance: the mean over the seen pixel-channels of the variance of the pixel mean;
@@ -15,60 +16,44 @@ mis-pbrt/mis/all) it renders the camera view and prints one Markdown row:
   CPU s: the CPU time of its tile jobs (less sensitive to other load on a shared machine);
 - TTUV: variance x seconds (time to unit variance, lower is better), for both times.
 
-These are the definitions of reports/metrics.py (`bias`, `variance_mean`,
-`ttuv`), recomputed here because an implementation does not import the
-metrics stage.
+The numbers are the metrics stage's own (`metrics.bias.image_error`,
+`metrics.job.variance_mean` and `ttuv`), per channel where the report pools them.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
-from scipy import stats
 
+from bssrdf_api.scene import load_scene
 from impl_numpy.render import render
 from reference.exact import exact_image
 from reference.profile import parse_profile
 from reference.strategy import PEERS, Strategy
-from bssrdf_api.scene import load_scene, parse_scene
+from metrics.bias import image_error
+from metrics.job import ttuv, variance_mean
+from metrics.sidak import sidak_z
 
 SCENES = ("plane", "sphere", "corner", "slab")
 PROFILES = ("gaussian:v=0.01", "skin")
 STRATEGIES = PEERS + ("mis-uniform/mis/all", "mis-pbrt/mis/all")
 FAMILY_ALPHA = 0.01
-# Šidák over every channel test of the table.
-Z_BOUND = stats.norm.isf((1.0 - (1.0 - FAMILY_ALPHA) ** (1.0 / (3 * len(SCENES) * len(PROFILES) * len(STRATEGIES)))) / 2)
-
-
-def at_resolution(name: str, pixels: int):
-    """A built-in scene with its camera at pixels x pixels (same view)."""
-    data = json.loads(json.dumps(load_scene(name).canonical))
-    data["camera"]["resolution"] = [pixels, pixels]
-    return parse_scene(data, source=f"{name}@{pixels}")
-
-
-def image_bias(mean, var, exact, mask):
-    """Per-channel image-mean bias and its standard error, relative to the exact image mean: (3,), (3,)."""
-    n = mask.sum()
-    level = exact[mask].mean(axis=0)
-    b = (mean[mask] - exact[mask]).mean(axis=0)
-    se = np.sqrt(var[mask].sum(axis=0)) / n
-    return b / level, se / level
+Z_BOUND = sidak_z(FAMILY_ALPHA, 3 * len(SCENES) * len(PROFILES) * len(STRATEGIES))  # every channel test of the table
 
 
 def measure_row(scene, profile, exact, mask, strategy, spp, seed, threads) -> dict:
     result = render(scene, profile, Strategy.parse(strategy), spp, seed, threads=threads)
     assert np.array_equal(result.mask, mask), "the embree mask differs from the exact image's"
-    rel, rel_se = image_bias(result.mean, result.var, exact, mask)
-    variance = float(result.var[mask].mean())
+    err = image_error(result.mean, result.var, exact, mask, result.spp, batches=result.batches)
+    rel, rel_se = err.d / err.ref_level, np.sqrt(np.diag(err.cov)) / err.ref_level
+    variance = variance_mean(result.var, mask)
     worst = int(np.argmax(np.abs(rel / rel_se)))
     cpu = result.extra["job_cpu_seconds"]
     return {"scene": scene.name, "profile": profile.name, "strategy": strategy, "bias": rel, "se": rel_se,
             "z": float(rel[worst] / rel_se[worst]), "variance": variance, "seconds": result.seconds,
-            "cpu_seconds": cpu, "ttuv": variance * result.seconds, "ttuv_cpu": variance * cpu}
+            "cpu_seconds": cpu, "ttuv": ttuv(variance, result.seconds), "ttuv_cpu": ttuv(variance, cpu)}
 
 
 def format_row(row) -> str:
@@ -84,7 +69,7 @@ def format_row(row) -> str:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m impl_numpy.peers_measure", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m tools.peers_measure", description=__doc__.split("\n")[0])
     parser.add_argument("--spp", type=int, default=256)
     parser.add_argument("--resolution", type=int, default=64)
     parser.add_argument("--seed", type=int, default=0)
@@ -96,7 +81,7 @@ def main(argv=None) -> int:
     print("| scene | profile | strategy | bias % | z | mean variance | wall s | CPU s | TTUV wall | TTUV CPU |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name in SCENES:
-        scene = at_resolution(name, args.resolution)
+        scene = load_scene(name).with_resolution((args.resolution, args.resolution))
         for spec in PROFILES:
             profile = parse_profile(spec)
             exact, mask = exact_image(scene, profile)

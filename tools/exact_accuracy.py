@@ -1,4 +1,4 @@
-"""Measure the quadrature error of the exact values: ``python -m reference.exact.accuracy``.
+"""Measure the quadrature error of the exact values: ``python -m tools.exact_accuracy``.
 
 For every built-in scene and profile, a random subset of the camera's
 shading points is integrated with the image rule, the value rule and a much

@@ -1,0 +1,142 @@
+"""The report's first section: the talk's claims, each with its computed verdict (`reports.claims`).
+
+One row per claim: the claim quoted, what was measured, the verdict with its
+numbers, and links to the grids (``#scene-N``) of the jobs that show it. The
+truncation and tight-kernel sweeps are drawn with matplotlib as inline SVG.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import re
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
+import numpy as np  # noqa: E402
+from markupsafe import Markup  # noqa: E402
+
+from reports.claims import CONDITION, ERROR, FAILS, HOLDS, NOT_MEASURED, UNDECIDED, all_claims  # noqa: E402
+from reports.html.grid import groups  # noqa: E402
+from reports.html.templates import render  # noqa: E402
+from reports.images import row_images  # noqa: E402
+
+VERDICT_CLASS = {HOLDS: "good", CONDITION: "", FAILS: "bad", UNDECIDED: "dim", NOT_MEASURED: "missing", ERROR: "bad"}
+MAX_LINKS = 6
+SVG_STYLE = {"svg.fonttype": "none", "svg.hashsalt": "bssrdf-bench", "font.size": 9}
+
+
+def grid_anchors(results) -> dict[str, tuple[int, str]]:
+    """Each job key's comparison grid: ``(index of #scene-N, title)``, as the report numbers them."""
+    out = {}
+    for i, (key, jobs) in enumerate(groups(results)):
+        for job_key in jobs["job_key"]:
+            out[job_key] = (i, " · ".join(k for k in key if k))
+    return out
+
+
+def _links(verdict, anchors) -> list[tuple[str, str]]:
+    seen = {}
+    for key in verdict.jobs:
+        if key in anchors:
+            i, title = anchors[key]
+            seen.setdefault(i, title)
+    return [(f"#scene-{i}", title) for i, title in list(seen.items())[:MAX_LINKS]]
+
+
+def svg(fig) -> Markup:
+    """A matplotlib figure as inline SVG (no XML prolog, deterministic ids)."""
+    buf = io.StringIO()
+    with plt.rc_context(SVG_STYLE):
+        fig.savefig(buf, format="svg", bbox_inches="tight", metadata={"Date": None})
+    plt.close(fig)
+    text = buf.getvalue()
+    return Markup(text[text.index("<svg"):])
+
+
+def truncation_plot(series) -> Markup:
+    """|truncation bias| against rm_k (with exp(-rm_k/2), a plane's loss far from edges) and against time per sample."""
+    with plt.rc_context(SVG_STYLE):
+        fig, (left, right) = plt.subplots(1, 2, figsize=(8.4, 3.2))
+        ks = np.linspace(min(p["rm_k"] for s in series for p in s["points"]),
+                         max(p["rm_k"] for s in series for p in s["points"]), 50)
+        left.plot(ks, np.exp(-ks / 2), color="0.6", lw=1, ls="--", label="exp(−rm_k/2)")
+        for s in series:
+            ks = sorted({p["rm_k"] for p in s["points"]})
+            bias = [max(abs(next(p["bias"] for p in s["points"] if p["rm_k"] == k)), 1e-12) for k in ks]
+            times = [[p["time_per_sample"] * 1e6 for p in s["points"] if p["rm_k"] == k] for k in ks]
+            line, = left.plot(ks, bias, marker="o", ms=3, label=s["label"])
+            right.plot([np.median(t) for t in times], bias, color=line.get_color(), label=s["label"])
+            right.plot([x for t in times for x in t], [b for t, b in zip(times, bias) for _ in t], "o", ms=3,
+                       color=line.get_color())
+            for k, t, b in zip(ks, times, bias):
+                right.annotate(f"{k:g}", (np.median(t), b), fontsize=7, xytext=(3, 2), textcoords="offset points")
+        for ax in (left, right):
+            ax.set_yscale("log")
+            ax.set_ylabel("|truncation bias| (relative)")
+            ax.grid(True, color="0.9")
+        left.axvline(12.46, color="0.3", lw=0.8)
+        left.set_xlabel("rm_k (Rm = √(rm_k v))")
+        right.set_xlabel("time per sample (µs; line: median over seeds)")
+        left.legend(fontsize=7)
+        return svg(fig)
+
+
+def tight_plot(series) -> Markup:
+    """Time per sample and median relative variance against v (log-log), one line per scene · impl."""
+    with plt.rc_context(SVG_STYLE):
+        fig, (left, right) = plt.subplots(1, 2, figsize=(8.4, 3.2))
+        for s in series:
+            pts = sorted(s["points"], key=lambda p: p["v"])
+            v = [p["v"] for p in pts]
+            left.plot(v, [p["time_per_sample"] * 1e6 for p in pts], marker="o", ms=3, label=s["label"])
+            right.plot(v, [p["relvar_median"] if p["relvar_median"] > 0 else math.nan for p in pts],
+                       marker="o", ms=3, label=s["label"])
+        for ax in (left, right):
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("v (mm²)")
+            ax.axvline(0.01, color="0.3", lw=0.8)
+            ax.grid(True, color="0.9")
+        left.set_ylabel("time per sample (µs)")
+        right.set_ylabel("median relative variance")
+        left.legend(fontsize=7)
+        return svg(fig)
+
+
+PLOTS = {"truncation": ("The truncation multiplier: bias against speed", truncation_plot),
+         "tight": ("Tight kernels: time per sample and variance against v", tight_plot)}
+
+
+def claims_section(results, images, benchmarks=None) -> Markup:
+    """The claims table and its plots for one run.
+
+    Parameters
+    ----------
+    results : pandas.DataFrame
+        The run's results, ``params`` parsed (`reports.site.normalise`).
+    images : callable
+        ``images(row) -> reports.images.JobImages``.
+    benchmarks : list, optional
+        `reports.benchmarks.load_benchmark_files` output (the ray share).
+    """
+    verdicts = all_claims(results, images, benchmarks)
+    anchors = grid_anchors(results)
+    plots = [(f"claims-{name}", title, draw(v.curves[name])) for v in verdicts
+             for name, (title, draw) in PLOTS.items() if v.curves.get(name)]
+    rows = [{"v": v, "cls": VERDICT_CLASS[v.verdict],
+             "links": [(f"#claims-{n}", "the curve below") for n in v.curves if n in PLOTS] + _links(v, anchors)}
+            for v in verdicts]
+    return render("claims.html", rows=rows, plots=plots)
+
+
+def plain_text(markup: str) -> str:
+    """The text of a claims section without tags (for tests and logs)."""
+    return re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", str(markup))).strip()
+
+
+def claims_report(ctx) -> Markup:
+    """The section builder of `reports.site.SECTIONS`: `claims_section` of the context's run."""
+    return claims_section(ctx.results, lambda row: row_images(ctx.store_root, row), ctx.bench_files)

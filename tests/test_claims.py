@@ -1,0 +1,373 @@
+"""The talk's claims: perfect importance sampling on a flat surface in both implementations,
+and every verdict of reports/claims.py on synthetic runs whose answer is known."""
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bssrdf_api.errors import InputError
+from bssrdf_api.registry import implementation
+from bssrdf_api.scene import load_scene, parse_scene
+from reference.lobes import GaussianLobe
+from reference.profile import Profile, parse_profile
+from reference.strategy import Strategy
+from reports import claims
+from reports.images import JobImages
+from metrics.uniformity import uniformity
+
+SHAPE = (16, 16)
+
+
+# --- the claim itself: "for flat surfaces this results in perfect importance sampling" ---------
+
+def _uniformly_lit_plane(resolution=8):
+    data = json.loads(json.dumps(load_scene("plane").canonical))
+    data.pop("occluders", None)
+    data["camera"]["resolution"] = [resolution, resolution]
+    return parse_scene(data)
+
+
+def _plane_relvar(impl, profile="gaussian:v=0.01"):
+    scene = _uniformly_lit_plane()
+    result = implementation(impl).render(scene, parse_profile(profile), Strategy.parse("normal/mis/all"), 64, 0,
+                                         threads=1)
+    return uniformity(result.mean, result.var, result.mask, result.spp)
+
+
+@pytest.mark.parametrize("impl", ["reference", "embree"])
+@pytest.mark.parametrize("profile", ["gaussian:v=0.01", "cubic:R=0.3", "burley:d=0.02"])
+def test_flat_plane_with_one_lobe_has_zero_variance(impl, profile):
+    """Axis normal on a uniformly lit plane with one lobe: pdf_disk ∝ R, so f/p = E F(Rm) for every
+    sample, and the relative variance is zero to rounding (<= 1e-20) in every lit pixel.
+
+    Deterministic (no false positives but rounding, measured <= 5e-26). Power: a density of the
+    lobe of 1.2 v against the integrand of v (the mutation below) gives one of order 1e-2, and so
+    does the six-lobe skin profile (the next test), whose weight-MIS density is not ∝ R_c.
+    """
+    assert _plane_relvar(impl, profile)["relvar_max"] <= claims.ROUNDING_RELVAR
+
+
+@pytest.mark.parametrize("impl", ["reference", "embree"])
+def test_a_multi_lobe_profile_is_not_perfect_on_the_plane(impl):
+    """skin: p(x) = sum_k q_k pdf_k is not proportional to every channel's R_c: relvar ~ 0.3."""
+    assert _plane_relvar(impl, "skin")["relvar_median"] > 1e-2
+
+
+def _wider(lobe):
+    return GaussianLobe(1.2 * lobe.v, lobe.rm_k)
+
+
+@pytest.mark.parametrize("impl", ["reference", "embree"])
+def test_a_pdf_that_does_not_match_the_profile_is_not_perfect(impl, monkeypatch):
+    """The mutation: the density p(x) of the lobe of 1.2 v against the integrand of v. f/p then
+    varies with the sampled radius, and the relative variance is of order 1e-2 (> 1e-4)."""
+    if impl == "reference":
+        pdf_disk = GaussianLobe.pdf_disk
+        monkeypatch.setattr(GaussianLobe, "pdf_disk", lambda self, r: pdf_disk(_wider(self), r))
+    else:
+        from impl_numpy import density
+        mis_terms = density.mis_terms
+
+        def wrong_mis_terms(profile, axis_pmf, d, r, cos):
+            wider = Profile(profile.name, tuple(_wider(lobe) for lobe in profile.lobes), profile.weights)
+            return mis_terms(profile, axis_pmf, d, r, cos)[0], mis_terms(wider, axis_pmf, d, r, cos)[1]
+
+        monkeypatch.setattr(density, "mis_terms", wrong_mis_terms)
+    assert _plane_relvar(impl)["relvar_median"] > 1e-4
+
+
+@pytest.mark.parametrize("impl", ["reference", "embree"])
+@pytest.mark.parametrize("rm_k", [4.0, 12.46, 25.0])
+def test_the_truncation_multiplier_reaches_both_implementations(impl, rm_k):
+    """gaussian:v=0.01,rm_k=K truncates at sqrt(K v): on the uniformly lit plane with axis normal every
+    sample is E (1 - exp(-K/2)) exactly (to 1e-9), 0.865 at K = 4. An implementation that kept
+    12.46 would give 0.998 there."""
+    profile = parse_profile(f"gaussian:v=0.01,rm_k={rm_k}")
+    assert profile.rm[0] == pytest.approx(math.sqrt(rm_k * 0.01), rel=1e-15)
+    est = implementation(impl).estimate_point(_uniformly_lit_plane(), profile, Strategy.parse("normal/mis/all"),
+                                              np.array([0.3, 0.2, 0.0]), 16, 0)
+    assert est.value == pytest.approx(np.full(3, -math.expm1(-rm_k / 2)), rel=1e-9)
+
+
+@pytest.mark.parametrize("spec, field", [("gaussian:v=0.01,rm_k=-1", "--profile gaussian:rm_k"),
+                                         ("gaussian:v=0.01,rm_k=x", "--profile gaussian:rm_k"),
+                                         ("cubic:R=0.3,rm_k=8", "--profile"), ("gaussian:v=0.01,k=8", "--profile")])
+def test_a_bad_truncation_multiplier_names_its_field(spec, field):
+    with pytest.raises(InputError) as info:
+        parse_profile(spec)
+    assert info.value.field == field
+
+
+# --- synthetic runs -------------------------------------------------------------------------------
+
+class Run:
+    """A synthetic run: result rows and their images, built job by job."""
+
+    def __init__(self):
+        self.rows, self.images = [], {}
+
+    def add(self, scene, profile, strategy, var, mean=1.0, impl="embree", spp=256, seconds=1.0, ref=None,
+            bias_detected=0.0, seed=0):
+        key = f"{impl}|{scene}|{profile}|{strategy}|{spp}|{seed}|{len(self.rows)}"
+        mean = np.broadcast_to(np.asarray(mean, dtype=float), SHAPE + (3,)).copy()
+        var = np.broadcast_to(np.asarray(var, dtype=float), SHAPE + (3,)).copy()
+        ref_img = None if ref is None else np.broadcast_to(np.asarray(ref, dtype=float), SHAPE + (3,)).copy()
+        self.images[key] = JobImages(mean=mean, var=var, mask=np.ones(SHAPE, bool), ref=ref_img)
+        self.rows.append({"job_key": key, "impl": impl, "scene": scene, "profile": profile, "strategy": strategy,
+                          "spp": spp, "seed": seed, "status": "ok", "seconds": seconds,
+                          "image_path": f"{key}.exr", "exact_path": f"{key}.exact.exr" if ref is not None else None,
+                          "params": {"resolution": list(SHAPE)}, "bias_detected": bias_detected})
+        return self
+
+    def verdict(self, claim, *args):
+        frame = pd.DataFrame(self.rows) if self.rows else pd.DataFrame(columns=["status", "strategy"])
+        return claim(frame, lambda row: self.images[row["job_key"]], *args)
+
+
+def _relvar_image(rng, relvar, spp=256):
+    """A variance-of-the-mean image whose per-pixel relative variance (mean 1) is ``relvar``."""
+    return np.asarray(relvar, dtype=float) / spp * rng.uniform(0.9, 1.1, SHAPE + (3,))
+
+
+def test_every_claim_says_not_measured_without_its_jobs():
+    """An empty run: every row says "not measured in this run", none invents a verdict."""
+    columns = list(Run().add("plane", "skin", "normal/mis/all", var=1.0).rows[0])
+    verdicts = claims.all_claims(pd.DataFrame(columns=columns), lambda row: None)
+    assert [v.verdict for v in verdicts] == [claims.NOT_MEASURED] * len(claims.CLAIMS)
+
+
+def test_flat_perfect_holds_only_at_rounding_level():
+    """Zero variance on the plane holds; a relative variance of 1e-6 (one part in 1000 per sample) does not."""
+    exact = Run().add("plane", "gaussian:v=0.01", "normal/mis/all", var=1e-34)
+    noisy = Run().add("plane", "gaussian:v=0.01", "normal/mis/all", var=1e-6 / 256)
+    assert exact.verdict(claims.claim_flat_perfect).verdict == claims.HOLDS
+    assert noisy.verdict(claims.claim_flat_perfect).verdict == claims.FAILS
+
+
+def test_axis_mis_tail_on_the_sphere_and_its_cost_on_the_plane():
+    """Axis normal with a heavy tail on the sphere (1% of pixels at relvar 100) against axis MIS at 2:
+    the tail shrinks (holds); add a plane where axis normal has a third of MIS's variance: the
+    verdict gets its condition; an axis MIS with the heavier tail does not hold."""
+    rng = np.random.default_rng(1)
+    heavy = np.full(SHAPE + (3,), 1.0)
+    heavy.reshape(-1)[rng.choice(heavy.size, heavy.size // 50, replace=False)] = 100.0
+    sphere = (Run().add("sphere", "skin", "normal/mis/all", var=_relvar_image(rng, heavy))
+              .add("sphere", "skin", "mis-uniform/mis/all", var=_relvar_image(rng, 2.0)))
+    assert sphere.verdict(claims.claim_axis_mis_uniform).verdict == claims.HOLDS
+    sphere.add("plane", "skin", "normal/mis/all", var=_relvar_image(rng, 0.1))
+    sphere.add("plane", "skin", "mis-uniform/mis/all", var=_relvar_image(rng, 0.3))
+    with_plane = sphere.verdict(claims.claim_axis_mis_uniform)
+    assert with_plane.verdict == claims.CONDITION and "lower mean variance in 1 of 1" in with_plane.numbers
+    worse = (Run().add("sphere", "skin", "normal/mis/all", var=_relvar_image(rng, 2.0))
+             .add("sphere", "skin", "mis-uniform/mis/all", var=_relvar_image(rng, heavy)))
+    assert worse.verdict(claims.claim_axis_mis_uniform).verdict == claims.FAILS
+
+
+@pytest.mark.parametrize("flags, expected", [(0, claims.HOLDS), (1, claims.FAILS)])
+def test_arbitrary_geometry_by_the_runs_bias_test(flags, expected):
+    """No axis MIS job biased (the run's Holm-corrected test, family-wise 1%): holds, and axis normal's
+    bias at the corner is listed; one axis MIS job biased: does not hold; an untested job (NaN) counts
+    for neither."""
+    run = Run()
+    for i in range(10):
+        run.add(f"scene-{i}", "skin", "mis-uniform/mis/all", var=1e-4, bias_detected=float(i < flags))
+    run.add("sphere", "skin", "mis-pbrt/mis/all", var=1e-4, bias_detected=math.nan)
+    run.add("corner", "skin", "normal/mis/all", var=1e-4, bias_detected=1.0)
+    v = run.verdict(claims.claim_arbitrary_geometry)
+    assert v.verdict == expected and "on corner" in v.numbers and f"{flags} of 10 jobs biased" in v.numbers
+
+
+@pytest.mark.parametrize("ratio, expected", [(1.2, claims.HOLDS), (1.0, claims.FAILS)])
+def test_weight_mis_noise(ratio, expected):
+    """Single lobe with 1.2x the variance of weight MIS on skin: holds; the same variance: does not.
+    One lobe (gaussian) is the control and never decides the verdict."""
+    rng = np.random.default_rng(2)
+    run = Run()
+    for scene in ("plane", "sphere"):
+        run.add(scene, "skin", "mis-uniform/mis/all", var=_relvar_image(rng, 1.0))
+        run.add(scene, "skin", "mis-uniform/single/all", var=_relvar_image(rng, ratio))
+        run.add(scene, "gaussian:v=0.01", "mis-uniform/mis/all", var=1e-3)
+        run.add(scene, "gaussian:v=0.01", "mis-uniform/single/all", var=1e-3)
+    v = run.verdict(claims.claim_weight_mis_noise)
+    assert v.verdict == expected and "one lobe: ×1" in v.numbers
+
+
+@pytest.mark.parametrize("slower, expected", [(1.0, claims.HOLDS), (1.5, claims.FAILS)])
+def test_weight_mis_speed(slower, expected):
+    """Weight MIS as fast as single lobe (±2% timing noise over 4 scenes) holds; 1.5x slower does not.
+    A benchmark whose ray share is 0.4 turns "holds" into a condition (the reason given does not hold)."""
+    run = Run()
+    for i, scene in enumerate(("plane", "sphere", "corner", "slab")):
+        run.add(scene, "skin", "mis-uniform/single/all", var=1e-3, seconds=10.0)
+        run.add(scene, "skin", "mis-uniform/mis/all", var=1e-3, seconds=10.0 * slower * (1 + 0.02 * (-1) ** i))
+    assert run.verdict(claims.claim_weight_mis_speed).verdict == expected
+    bench = [(None, {"benchmarks": [{"name": "corner", "extra_info": {"ray_time_share": 0.4}}]})]
+    if expected == claims.HOLDS:
+        assert run.verdict(claims.claim_weight_mis_speed, bench).verdict == claims.CONDITION
+
+
+def _truncation_run(loss_at_default: float, time_slope: float):
+    """A plane sweep whose exact image at rm_k loses exp(-rm_k/2) (scaled so that 12.46 loses
+    ``loss_at_default``) and whose time per sample grows by ``time_slope`` per unit rm_k."""
+    run = Run()
+    for seed in (0, 1):
+        for k in (4, 8, 12.46, 16, 25, 40):
+            loss = loss_at_default * math.exp(-(k - 12.46) / 2) if k < 40 else 0.0
+            profile = "gaussian:v=0.01" if k == 12.46 else f"gaussian:v=0.01,rm_k={k}"
+            seconds = (1.0 + time_slope * k) * (1 + 0.01 * (-1) ** seed)
+            run.add("plane", profile, "mis-uniform/mis/all", var=1e-8, mean=1 - loss, ref=1 - loss, seconds=seconds,
+                    spp=1024, seed=seed)
+    return run
+
+
+@pytest.mark.parametrize("loss, slope, expected", [(0.002, 0.05, claims.HOLDS), (0.002, 0.0, claims.CONDITION),
+                                                   (0.05, 0.05, claims.FAILS)])
+def test_truncation_trade_off(loss, slope, expected):
+    """Bias 0.2% at 12.46 with time rising in rm_k: holds; with flat time: a condition (nothing is
+    bought); a 5% loss: does not hold. The bias is exact: -loss, from the exact images."""
+    v = _truncation_run(loss, slope).verdict(claims.claim_truncation)
+    assert v.verdict == expected
+    point = next(p for p in v.curves["truncation"][0]["points"] if p["rm_k"] == 12.46)
+    assert point["bias"] == pytest.approx(-loss, rel=1e-9)
+
+
+@pytest.mark.parametrize("penalty, expected", [(1.0, claims.HOLDS), (3.0, claims.FAILS)])
+def test_tight_kernels(penalty, expected):
+    """Time per sample and variance flat in v: holds; a time growing linearly as log v falls, 1.8x
+    at v = 1e-6 what it is at v = 0.01 (3x that at v = 1): does not."""
+    rng = np.random.default_rng(3)
+    run = Run()
+    for e in range(-6, 1):
+        seconds = 1.0 + (penalty - 1.0) * -e / 6
+        run.add("plane", f"gaussian:v={10.0 ** e:g}", "mis-uniform/mis/all", var=_relvar_image(rng, 0.5),
+                seconds=seconds)
+    assert run.verdict(claims.claim_tight_kernels).verdict == expected
+
+
+def _paired_variances(seed, ratio, n=768, tail=1.0):
+    """Variance estimates (chi-square, 256 spp) of two jobs over n paired pixel-channels whose true
+    variances spread over about a decade (lognormal, sigma 1) and differ by ``ratio`` (and by
+    ``tail`` in the pixel-channels whose true variance is in the top 5%)."""
+    rng = np.random.default_rng(seed)
+    true = rng.lognormal(0.0, 1.0, n)
+    factor = ratio * np.where(true >= np.percentile(true, 95), tail, 1.0)
+    return factor * true * rng.chisquare(255, n) / 255, true * rng.chisquare(255, n) / 255
+
+
+def test_mean_ratio_interval_rate_and_power():
+    """The 95% interval of a mean-variance ratio on 400 seeds: it misses the true ratio 1 at most 8% of
+    the time (nominal 5%; measured 5.8%), and a variance 3% higher (the defect, 768 pixel-channels)
+    lies above 1 at least 90% of the time (measured 98%)."""
+    null = [claims.mean_ratio(*_paired_variances(s, 1.0))[1:] for s in range(400)]
+    power = [claims.mean_ratio(*_paired_variances(s, 1.03))[1:] for s in range(400, 800)]
+    assert np.mean([not lo <= 1.0 <= hi for lo, hi in null]) <= 0.08
+    assert np.mean([lo > 1.0 for lo, _ in power]) >= 0.90
+
+
+def test_quantile_ratio_bootstrap_rate_and_power():
+    """The percentile bootstrap of a p99 ratio over 1536 pixel-channels, on 150 seeds: it misses the
+    true ratio 1 at most 10% of the time (nominal 5%; measured 0%: conservative here), and a tail 1.2x
+    heavier (the defect: the noisiest 5% of pixels 1.2x noisier) lies above 1 at least 90% of the
+    time (measured 96%). Quantiles by nearest rank."""
+    def interval(seed, tail):
+        return claims.bootstrap_ratio(*_paired_variances(seed, 1.0, 1536, tail=tail), claims.p99,
+                                      draws=200, seed=seed)[1:]
+
+    null = [interval(s, 1.0) for s in range(150)]
+    power = [interval(s, 1.2) for s in range(150, 300)]
+    assert np.mean([not lo <= 1.0 <= hi for lo, hi in null]) <= 0.10
+    assert np.mean([lo > 1.0 for lo, _ in power]) >= 0.90
+
+
+def test_the_section_has_a_row_per_claim_with_links_and_the_curves():
+    """The rendered section: one row per claim, a link to the grid of the jobs it used (#scene-N as
+    the report numbers them), the truncation curve as inline SVG, and "not measured in this run"
+    for the claims the run has no jobs for."""
+    from reports.html.claims import claims_section, grid_anchors, plain_text
+
+    run = _truncation_run(0.002, 0.05)
+    frame = pd.DataFrame(run.rows)
+    html = str(claims_section(frame, lambda row: run.images[row["job_key"]]))
+    assert html.count('<tr id="claim-') == len(claims.CLAIMS)
+    anchor = grid_anchors(frame)[run.rows[0]["job_key"]][0]
+    assert f'href="#scene-{anchor}"' in html and "<svg" in html
+    assert "Rm = √(12.46 v) balances accuracy and speed" in plain_text(html)
+    # measured: the truncation, and arbitrary geometry (the sweep's jobs are unbiased axis MIS jobs)
+    assert plain_text(html).count(claims.NOT_MEASURED) == len(claims.CLAIMS) - 2
+
+
+def test_weight_mis_speed_uses_cpu_time_where_the_jobs_record_it():
+    """Wall times scattered ×0.5–2 by other work, CPU times equal: the CPU times decide (holds)."""
+    run = Run()
+    for i, scene in enumerate(("plane", "sphere", "corner", "slab")):
+        for lobe, wall in (("single", 10.0), ("mis", 10.0 * 2.0 ** (-1) ** i)):
+            run.add(scene, "skin", f"mis-uniform/{lobe}/all", var=1e-3, seconds=wall)
+            run.rows[-1].update(cpu_seconds=8.0, ray_time_share=0.6)
+    v = run.verdict(claims.claim_weight_mis_speed)
+    assert v.verdict == claims.HOLDS and "CPU time" in v.numbers and "ray share" in v.numbers
+
+
+@pytest.mark.parametrize("impl", ["reference", "embree"])
+def test_timing_of_a_render(impl):
+    """The fast path reports its CPU time and the share of it inside Embree (0 < share < 1); the
+    reference reports neither (NaN), and the claims fall back on wall-clock seconds."""
+    from metrics.timing import timing
+
+    result = implementation(impl).render(_uniformly_lit_plane(4), parse_profile("gaussian:v=0.01"),
+                                         Strategy.parse("mis-uniform/mis/all"), 8, 0, threads=1)
+    t = timing(result)
+    if impl == "embree":
+        assert t["cpu_seconds"] > 0 and 0 < t["ray_time_share"] < 1
+    else:
+        assert math.isnan(t["cpu_seconds"]) and math.isnan(t["ray_time_share"])
+
+
+def test_uniformity_of_a_known_image():
+    """relvar = var × spp / mean²: 266 lit pixel-channels at 2 and one at 50 give median 2, p99 2 (one
+    in 267 lies above the 99th percentile) and max 50; a pixel in shadow (mean < 1e-3 of the top, relvar
+    1e12) and the pixels the camera does not see are left out."""
+    mean = np.ones((10, 10, 3))
+    var = np.full((10, 10, 3), 2.0 / 64)
+    var[0, 0, 0] = 50.0 / 64
+    mean[9, 9], var[9, 9] = 1e-6, 1.0   # in shadow: relvar 1e12, not lit
+    mask = np.ones((10, 10), bool)
+    mask[5] = False                     # unseen
+    u = uniformity(mean, var, mask, 64)
+    assert u["relvar_median"] == pytest.approx(2.0) and u["relvar_max"] == pytest.approx(50.0)
+    assert u["relvar_p99"] == pytest.approx(2.0)
+
+
+def test_a_claim_whose_images_cannot_be_read_says_so():
+    """An unreadable image makes its claims say "not computed" with the reason; the others go on."""
+    run = Run().add("plane", "gaussian:v=0.01", "normal/mis/all", var=1e-34)
+
+    def unreadable(row):
+        raise InputError("image", "cannot be read")
+
+    verdicts = claims.all_claims(pd.DataFrame(run.rows), unreadable)
+    assert verdicts[0].verdict == claims.ERROR and "cannot be read" in verdicts[0].numbers
+    assert {v.verdict for v in verdicts[1:]} <= {claims.NOT_MEASURED, claims.HOLDS}
+
+
+@pytest.mark.parametrize("suite", ["claims", "nightly"])
+def test_the_suite_carries_every_claims_jobs(suite):
+    """Every claim finds the jobs it needs in the suite: on a synthetic run of the suite's own job list
+    (small flat images, the exact references where the jobs compare), no row says "not measured".
+    Catches: a suite edit that drops a group a claim needs, or a claim that no longer matches its jobs."""
+    from suites.suite import load_suite
+
+    rng = np.random.default_rng(4)
+    run = Run()
+    for job in load_suite(suite).jobs:
+        if job.profile is None:
+            continue
+        lobe = claims.one_gaussian(job.profile)
+        loss = math.exp(-lobe.rm_k / 2) if lobe is not None and lobe.rm_k < claims.UNTRUNCATED_RM_K else 0.0
+        run.add(job.scene, job.profile, job.strategy, var=_relvar_image(rng, 1.0, job.spp), impl=job.impl,
+                spp=job.spp, seed=job.seed, seconds=1e-6 * job.spp, ref=1.0 - loss if job.compare == "exact" else None)
+        run.rows[-1]["params"] = {"resolution": list(job.resolution) if job.resolution else None}
+    verdicts = run.verdict(claims.all_claims)
+    assert [v.claim for v in verdicts if v.verdict in (claims.NOT_MEASURED, claims.ERROR)] == []
