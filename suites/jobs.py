@@ -65,6 +65,7 @@ class Job:
     medium: str | None = None
     compare: str = "exact"
     reference_spp: int | None = None
+    reference_stderr: float | None = None
     scene_src: str | None = field(default=None, compare=False)
     profile_src: str | None = field(default=None, compare=False)
     medium_src: str | None = field(default=None, compare=False)
@@ -84,7 +85,11 @@ class Job:
     @property
     def key(self) -> str:
         """The stable job key: the image identity and what it is compared with."""
-        compare = self.compare if self.reference_spp is None else f"{self.compare}@{self.reference_spp}"
+        compare = self.compare
+        if self.reference_spp is not None:
+            compare += f"@{self.reference_spp}"
+        if self.reference_stderr is not None:
+            compare += f"@stderr={self.reference_stderr:g}"
         return f"{self.image_identity}|compare={compare}"
 
     @property
@@ -95,7 +100,8 @@ class Job:
     def params(self) -> dict:
         """What the store keeps in the job's ``params`` column."""
         return {"resolution": list(self.resolution) if self.resolution else None, "compare": self.compare,
-                "reference_spp": self.reference_spp, "derived_seed": self.derived_seed}
+                "reference_spp": self.reference_spp, "reference_stderr": self.reference_stderr,
+                "derived_seed": self.derived_seed}
 
     def load_scene(self) -> Scene:
         return load_scene(self.scene_src or self.scene).with_resolution(self.resolution)
@@ -108,7 +114,8 @@ class Job:
                              profile_src=self.profile_src)
         if self.compare == "ground-truth":
             return Reference("ground-truth", self.scene, self.resolution, medium=self.medium,
-                             spp=self.reference_spp, scene_src=self.scene_src, medium_src=self.medium_src)
+                             spp=self.reference_spp, target_stderr=self.reference_stderr, scene_src=self.scene_src,
+                             medium_src=self.medium_src)
         return None
 
 
@@ -121,7 +128,8 @@ class Reference:
     resolution: tuple[int, int] | None
     profile: str | None = None
     medium: str | None = None
-    spp: int | None = None
+    spp: int | None = None  # a ground truth's samples per pixel (with target_stderr: the cap, or None)
+    target_stderr: float | None = None  # a ground truth rendered to this median relative stderr
     seed: int = 0
     scene_src: str | None = field(default=None, compare=False)
     profile_src: str | None = field(default=None, compare=False)
@@ -130,6 +138,8 @@ class Reference:
     @property
     def identity(self) -> str:
         what = f"profile={self.profile}" if self.kind == "exact" else f"medium={self.medium}|spp={self.spp}"
+        if self.target_stderr is not None:
+            what += f"|stderr={self.target_stderr:g}"
         res = "" if self.resolution is None else f"|res={self.resolution[0]}x{self.resolution[1]}"
         return f"{self.kind}|scene={self.scene}{res}|{what}|seed={self.seed}"
 
@@ -140,5 +150,5 @@ class Reference:
     def cache_name(self, content: str) -> str:
         """File name in the reference cache: a hash of the content (scene digest, profile or
         medium, spp, seed, code version), so a stale reference is never reused."""
-        text = json.dumps([self.kind, content, self.spp, self.derived_seed, _code_version()])
+        text = json.dumps([self.kind, content, self.spp, self.target_stderr, self.derived_seed, _code_version()])
         return f"{self.kind}/{hashlib.sha256(text.encode()).hexdigest()[:32]}.exr"

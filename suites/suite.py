@@ -25,6 +25,8 @@ strategy (or medium) × spp × seed::
     spp = [16]
     compare = "ground-truth"         # none (default) | ground-truth: against a cached render at reference_spp
     reference_spp = 1024
+    # reference_stderr = 0.01        # or: render the reference until its median relative stderr per pixel
+                                     # is 1% (reference_spp, if given, caps it)
 
 Group keys `seeds` and `resolution` override the suite's.
 """
@@ -50,7 +52,8 @@ MAX_RESOLUTION = 8192
 
 _SUITE_KEYS = {"name", "description", "seeds", "resolution", "groups"}
 _GROUP_KEYS = {"name", "scenes", "implementations", "profiles", "media", "strategies", "spp", "convergence",
-               "seeds", "resolution", "compare", "reference_spp"}
+               "seeds", "resolution", "compare", "reference_spp",
+               "reference_stderr"}
 
 
 @dataclass(frozen=True)
@@ -146,18 +149,25 @@ def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job
             raise f.error(f"{at}spp", "mitsuba needs at least 2 spp (its variance comes from the samples)")
         media = [f.medium(m, f"{at}media[{j}]") for j, m in enumerate(f.str_list(g, "media", at))]
         compare = f.choice(g, "compare", at, ("none", "ground-truth"), "none")
-        reference_spp = None
+        reference_spp = reference_stderr = None
         if compare == "ground-truth":
-            if "reference_spp" not in g:
-                raise f.error(f"{at}reference_spp", "is required with compare = \"ground-truth\"")
-            reference_spp = f.integer(g, "reference_spp", at, minimum=1)
-        elif "reference_spp" in g:
-            raise f.error(f"{at}reference_spp", "applies only to compare = \"ground-truth\"")
+            if "reference_spp" not in g and "reference_stderr" not in g:
+                raise f.error(f"{at}reference_spp", "or reference_stderr is required with compare = \"ground-truth\"")
+            if "reference_spp" in g:
+                reference_spp = f.integer(g, "reference_spp", at, minimum=2)
+            if "reference_stderr" in g:
+                reference_stderr = f.fraction(g, "reference_stderr", at)
+        else:
+            for key in ("reference_spp", "reference_stderr"):
+                if key in g:
+                    raise f.error(f"{at}{key}", "applies only to compare = \"ground-truth\"")
         return [Job(impl=impl, scene=s, resolution=resolution, medium=m, spp=n, seed=seed, compare=compare,
-                    reference_spp=reference_spp, scene_src=f.located(s), medium_src=f.located(m))
+                    reference_spp=reference_spp, reference_stderr=reference_stderr, scene_src=f.located(s),
+                    medium_src=f.located(m))
                 for s in scenes for impl in impls for m in media for n in spp for seed in seeds]
-    if "media" in g or "reference_spp" in g:
-        raise f.error(f"{at}{'media' if 'media' in g else 'reference_spp'}", "applies only to mitsuba")
+    for key in ("media", "reference_spp", "reference_stderr"):
+        if key in g:
+            raise f.error(f"{at}{key}", "applies only to mitsuba")
     profiles = [f.profile(p, f"{at}profiles[{j}]") for j, p in enumerate(f.str_list(g, "profiles", at))]
     strategies = [f.strategy(s, f"{at}strategies[{j}]") for j, s in enumerate(f.str_list(g, "strategies", at))]
     compare = f.choice(g, "compare", at, ("exact", "none"), "exact")
@@ -228,6 +238,12 @@ class _Fields:
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
             raise self.error(f"{at}{key}", f"must be an integer >= {minimum}, got {value!r}")
         return value
+
+    def fraction(self, data: dict, key: str, at: str = "") -> float:
+        value = data.get(key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < 1:
+            raise self.error(f"{at}{key}", f"must be a number in (0, 1), got {value!r}")
+        return float(value)
 
     def int_list(self, data: dict, key: str, at: str = "", minimum: int = 0) -> list[int]:
         value = data.get(key)

@@ -155,10 +155,11 @@ def _reference_outcome(ref: Reference, start: float) -> dict:
         channels["mask"] = np.asarray(mask, dtype=np.float32)
     else:
         from impl_mitsuba.ground_truth import render_ground_truth
-        result = render_ground_truth(scene, _medium(ref.medium_src or ref.medium), ref.spp,
-                                     ref.derived_seed, cache_dir=None)  # the client caches it
+        result = render_ground_truth(scene, _medium(ref.medium_src or ref.medium), ref.spp, ref.derived_seed,
+                                     cache_dir=None, target_stderr=ref.target_stderr)  # the client caches it
         channels = result.channels()
-        meta.update(spp=ref.spp, seed=ref.derived_seed, warnings=list(result.warnings))
+        meta.update(spp=result.spp, target_stderr=ref.target_stderr, seed=ref.derived_seed,
+                    warnings=list(result.warnings))
     return {"status": "ok", "error": None, "seconds": time.perf_counter() - start,
             "channels": stored(channels), "metadata": meta, **computed_by()}
 

@@ -70,3 +70,33 @@ def test_command_renders_to_a_target(tmp_path):
     assert "cache hit" in subprocess.run(cmd, capture_output=True, text=True, timeout=300).stdout
     bad = subprocess.run(cmd[:6] + ["--out", str(out)], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "--spp" in bad.stderr
+
+
+def test_a_suite_compares_against_a_ground_truth_at_a_precision(tmp_path):
+    """`reference_stderr` in a suite: the job's reference is rendered to that median relative stderr
+    (recorded in the reference EXR), keyed apart from spp-based references; a bad value names its field."""
+    from bssrdf_api.exr import read_exr
+    from suites.store import Store
+    from suites.suite import load_suite
+
+    (tmp_path / "tiny.toml").write_text(sphere_toml(8, (0.6, 0.0, 0.8), "tiny-sphere"))
+    suite = tmp_path / "precision.toml"
+    suite.write_text('name = "precision"\nseeds = [0]\n[[groups]]\nname = "gt"\nscenes = ["tiny.toml"]\n'
+                     'implementations = ["mitsuba"]\nmedia = ["sigma_t=10,albedo=0.9"]\nspp = [4]\n'
+                     'compare = "ground-truth"\nreference_stderr = 0.05\n')
+    (job,) = load_suite(suite).jobs
+    assert job.key.endswith("compare=ground-truth@stderr=0.05") and "stderr=0.05" in job.reference.identity
+    store = tmp_path / "s.sqlite"
+    done = subprocess.run([BENCH, "run", str(suite), "--store", str(store), "--workers", "1"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    row = Store(store, create=False).results(done.stdout.split()[-1]).iloc[0]
+    assert row["status"] == "ok" and np.isfinite(row["relmse"])
+    channels, meta = read_exr(store.parent / row["exact_path"])
+    mean, var = channels["R"], channels["var.R"]
+    seen = channels["mask"] > 0.5
+    assert meta["target_stderr"] == 0.05 and np.median(np.sqrt(var[seen]) / mean[seen]) <= 0.05 * 1.05
+    suite.write_text(suite.read_text().replace("reference_stderr = 0.05", "reference_stderr = 5"))
+    with pytest.raises(InputError) as err:
+        load_suite(suite)
+    assert err.value.field.endswith("reference_stderr")
