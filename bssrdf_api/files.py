@@ -35,7 +35,7 @@ def atomic_write(path, write, field: str = "--out") -> None:
         raise InputError(field, f"cannot write {path} ({exc.strerror})") from None
     try:
         write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, 0o666 & ~current_umask())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -46,7 +46,8 @@ def write_text_atomic(path, text: str, field: str = "--out") -> None:
     atomic_write(path, lambda tmp: Path(tmp).write_text(text), field)
 
 
-def _umask() -> int:
+def current_umask() -> int:
+    """The process's umask (reading it means setting it, so it is set back at once)."""
     mask = os.umask(0)
     os.umask(mask)
     return mask

@@ -22,6 +22,7 @@ import pandas as pd
 from markupsafe import Markup
 
 from bssrdf_api.errors import InputError
+from bssrdf_api.files import current_umask
 from reference.strategy import Strategy
 from reports.benchmarks import load_benchmark_files
 from reports.html import missing
@@ -283,7 +284,7 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
-        os.chmod(tmp, 0o777 & ~_umask())
+        os.chmod(tmp, 0o777 & ~current_umask())
         (tmp / REPORT_MARKER).write_text("written by bssrdf-bench report; the folder is replaced on the next report\n")
         (tmp / "static").mkdir()
         (tmp / "data").mkdir()
@@ -309,11 +310,6 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
 
 REPORT_MARKER = ".bssrdf-report"
 
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def check_report_dir(out_dir, store_path) -> Path:

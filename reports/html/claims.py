@@ -7,25 +7,22 @@ truncation and tight-kernel sweeps are drawn with matplotlib as inline SVG.
 
 from __future__ import annotations
 
-import io
 import math
 import re
 
 import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from markupsafe import Markup
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
-import numpy as np  # noqa: E402
-from markupsafe import Markup  # noqa: E402
-
-from reports.claims import CONDITION, ERROR, FAILS, HOLDS, NOT_MEASURED, UNDECIDED, all_claims  # noqa: E402
-from reports.html.grid import groups  # noqa: E402
-from reports.html.templates import render  # noqa: E402
-from reports.images import row_images  # noqa: E402
+from reports.claims import CONDITION, ERROR, FAILS, HOLDS, NOT_MEASURED, UNDECIDED, all_claims
+from reports.html.grid import groups
+from reports.html.templates import render
+from reports.images import row_images
+from reports.plots import STYLE, svg
 
 VERDICT_CLASS = {HOLDS: "good", CONDITION: "", FAILS: "bad", UNDECIDED: "dim", NOT_MEASURED: "missing", ERROR: "bad"}
 MAX_LINKS = 6
-SVG_STYLE = {"svg.fonttype": "none", "svg.hashsalt": "bssrdf-bench", "font.size": 9}
 
 
 def grid_anchors(results) -> dict[str, tuple[int, str]]:
@@ -46,20 +43,11 @@ def _links(verdict, anchors) -> list[tuple[str, str]]:
     return [(f"#scene-{i}", title) for i, title in list(seen.items())[:MAX_LINKS]]
 
 
-def svg(fig) -> Markup:
-    """A matplotlib figure as inline SVG (no XML prolog, deterministic ids)."""
-    buf = io.StringIO()
-    with plt.rc_context(SVG_STYLE):
-        fig.savefig(buf, format="svg", bbox_inches="tight", metadata={"Date": None})
-    plt.close(fig)
-    text = buf.getvalue()
-    return Markup(text[text.index("<svg"):])
-
-
 def truncation_plot(series) -> Markup:
     """|truncation bias| against rm_k (with exp(-rm_k/2), a plane's loss far from edges) and against time per sample."""
-    with plt.rc_context(SVG_STYLE):
-        fig, (left, right) = plt.subplots(1, 2, figsize=(8.4, 3.2))
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(8.4, 3.2), layout="constrained")
+        left, right = fig.subplots(1, 2)
         ks = np.linspace(min(p["rm_k"] for s in series for p in s["points"]),
                          max(p["rm_k"] for s in series for p in s["points"]), 50)
         left.plot(ks, np.exp(-ks / 2), color="0.6", lw=1, ls="--", label="exp(−rm_k/2)")
@@ -86,8 +74,9 @@ def truncation_plot(series) -> Markup:
 
 def tight_plot(series) -> Markup:
     """Time per sample and median relative variance against v (log-log), one line per scene · impl."""
-    with plt.rc_context(SVG_STYLE):
-        fig, (left, right) = plt.subplots(1, 2, figsize=(8.4, 3.2))
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(8.4, 3.2), layout="constrained")
+        left, right = fig.subplots(1, 2)
         for s in series:
             pts = sorted(s["points"], key=lambda p: p["v"])
             v = [p["v"] for p in pts]
