@@ -4,7 +4,7 @@
 returns a `bssrdf_api.results.RenderResult` whose
 
 - ``mean`` and ``var`` are (H, W, 3) arrays, (W, H) the scene camera's resolution;
-- ``mask`` is (H, W); ``batches``, if given, (H, W, B, 3);
+- ``mask`` is (H, W); ``cov`` and ``m3``, if given, (H, W, 3); ``batches``, if given, (H, W, B, 3);
 - ``var`` (variance of the mean) is >= 0 or +inf (one sample), never NaN, wherever the mean
   is finite (a NaN mean is the estimator's own result: the metrics count it as ``nan_count``);
 - ``spp``, ``seconds``, ``probe_rays`` are numbers.
@@ -49,6 +49,10 @@ def check_result(name: str, result, resolution: tuple[int, int]) -> RenderResult
             raise broken(f"{field} has shape {value.shape}, the camera needs {shape}")
         if not np.issubdtype(value.dtype, np.number) and value.dtype != bool:
             raise broken(f"{field} holds {value.dtype}, not numbers")
+    for field in ("cov", "m3"):
+        value = getattr(result, field, None)
+        if value is not None and np.shape(value) != (h, w, 3):
+            raise broken(f"{field} has shape {np.shape(value)}, the camera needs {(h, w, 3)}")
     batches = None if result.batches is None else np.shape(result.batches)
     if batches is not None and (len(batches) != 4 or batches[:2] != (h, w) or batches[3] != 3):
         raise broken(f"batches has shape {batches}, the camera needs ({h}, {w}, B, 3)")

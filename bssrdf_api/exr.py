@@ -1,11 +1,14 @@
 """OpenEXR files for images: float32 channels plus string metadata, written atomically.
 
-The layout of an image result (API 1.1), every channel H x W float32:
+The layout of an image result (API 1.2), every channel H x W float32:
 
 - ``R G B``: the per-pixel mean; ``var.R var.G var.B``: its variance (sample
   variance / spp); ``mask``: 1 where the camera sees the object;
 - ``cov.RG cov.RB cov.GB`` (optional): the covariance of the mean between
   channel pairs (sample covariance / spp): one sample gives all three channels;
+- ``m3.R m3.G m3.B`` (optional, API 1.2): the sum of the samples' cubed
+  deviations from the pixel mean over spp^3 (their third central moment / spp^2,
+  the scale of the mean's third cumulant): the bias test's skewness guard;
 - ``batch.<b>.R/G/B`` for ``b = 0 .. BATCHES-1`` (optional): the mean of the
   pixel's samples that fall in batch ``b`` (rule and counts: bssrdf_api.batches),
   0 where the batch holds none of them. The bias test's replicas.
@@ -14,7 +17,7 @@ The header key ``bssrdf_bench`` holds JSON metadata: the job's identity and,
 optionally, ``tail`` (the image's largest samples, descending: bssrdf_api.tail),
 ``max_sample_ratio`` (the largest sample over its pixel's mean) and
 ``min_denominator`` (the smallest axis-MIS denominator reached).
-`split_channels`, `split_covariance`, `split_batches` and `split_tail`
+`split_channels`, `split_covariance`, `split_third_moment`, `split_batches` and `split_tail`
 read them back; an image without them still reads (they give None).
 """
 
@@ -84,6 +87,13 @@ def split_channels(channels: dict) -> tuple[np.ndarray | None, np.ndarray | None
 def split_covariance(channels: dict) -> np.ndarray | None:
     """The covariance of the mean between channels RG, RB, GB (H, W, 3) float64, or None without it."""
     names = ("cov.RG", "cov.RB", "cov.GB")
+    return np.stack([channels[n].astype(np.float64) for n in names], axis=-1) \
+        if all(n in channels for n in names) else None
+
+
+def split_third_moment(channels: dict) -> np.ndarray | None:
+    """The third moment channels ``m3.R/G/B`` (H, W, 3) float64, or None without them."""
+    names = ("m3.R", "m3.G", "m3.B")
     return np.stack([channels[n].astype(np.float64) for n in names], axis=-1) \
         if all(n in channels for n in names) else None
 

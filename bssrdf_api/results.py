@@ -2,7 +2,7 @@
 
 A `RenderResult` may carry, besides its mean and variance, what the bias and
 variance verdicts need (API 1.1; docs/statistics.md): the covariance of the
-mean between channels, per-pixel batch means
+mean between channels, the third central moment (API 1.2), per-pixel batch means
 (`bssrdf_api.batches`), the image's largest samples and the largest ratio of a
 sample to its pixel's mean (`bssrdf_api.tail`) and, for axis MIS, the smallest
 axis denominator reached. All default to None: plug-ins that do not provide them still work, and
@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 COV_CHANNELS = ("cov.RG", "cov.RB", "cov.GB")
+M3_CHANNELS = ("m3.R", "m3.G", "m3.B")
 
 
 @dataclass
@@ -47,6 +48,7 @@ class RenderResult:
     warnings: tuple[str, ...] = ()
     extra: dict = field(default_factory=dict)
     cov: np.ndarray | None = None      # (H, W, 3) covariance of the mean between channels RG, RB, GB
+    m3: np.ndarray | None = None       # (H, W, 3) sum of cubed deviations from the pixel mean / spp^3 (API 1.2)
     batches: np.ndarray | None = None  # (H, W, BATCHES, 3) per-batch means of each pixel's samples
     tail: np.ndarray | None = None     # (k,) the image's largest samples (channel sums), descending
     max_sample_ratio: float | None = None  # the largest sample / its pixel's mean
@@ -54,7 +56,7 @@ class RenderResult:
 
     def channels(self) -> dict[str, np.ndarray]:
         """The EXR channels (bssrdf_api.exr): R, G, B, var.R, var.G, var.B, mask, and the optional
-        cov.RG, cov.RB, cov.GB and batch.<b>.R/G/B."""
+        cov.RG, cov.RB, cov.GB, m3.R, m3.G, m3.B and batch.<b>.R/G/B."""
         out = {}
         for c, name in enumerate("RGB"):
             out[name] = self.mean[..., c].astype(np.float32)
@@ -63,6 +65,9 @@ class RenderResult:
         if self.cov is not None:
             for c, name in enumerate(COV_CHANNELS):
                 out[name] = self.cov[..., c].astype(np.float32)
+        if self.m3 is not None:
+            for c, name in enumerate(M3_CHANNELS):
+                out[name] = self.m3[..., c].astype(np.float32)
         if self.batches is not None:
             for b in range(self.batches.shape[2]):
                 for c, name in enumerate("RGB"):

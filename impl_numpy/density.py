@@ -10,10 +10,8 @@ Every lobe's disk density is its profile renormalised on the disk,
 of p(x): weight MIS costs one profile evaluation per lobe, not four.
 
 Gaussian lobes (SPEC §2: R_k(x) = exp(-x^2 / 2 v_k) / (2 pi v_k)) are
-evaluated by compiled loops (numba) that skip a lobe wherever d >= Rm_k
-(weight MIS: the exponents of every lobe by one loop, numpy's vectorised exp,
-the sums by another); other lobes call their `reference.lobes` R on whole
-arrays.
+evaluated by one compiled loop (numba) that skips a lobe wherever d >= Rm_k;
+other lobes call their `reference.lobes` R on whole arrays.
 """
 
 from __future__ import annotations
@@ -78,61 +76,35 @@ def _gaussians(profile):
             np.ascontiguousarray(profile.weights, dtype=np.float64))
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _live(i, k, d, rm, lobe_index):
-    """Lobe k counts at hit i: d < Rm_k, and k is the hit's lobe (when `lobe_index` is not empty)."""
-    return d[i] < rm[k] and (len(lobe_index) == 0 or lobe_index[i] == k)
-
-
 @njit(cache=True, nogil=True)
-def _gaussian_exponents(d, r, v, rm, lobe_index):
-    """-x^2 / 2 v_k at x = d, r_N, r_T, r_B, one row per live (hit, lobe) (`_live`; hit-major, lobe
-    order): (L, 4). Only those rows: numpy's exp is slow on the -inf that would mark the others."""
-    h, K = len(d), len(v)
-    out = np.empty((h * K if len(lobe_index) == 0 else h, 4))
-    row = 0
-    for i in range(h):
-        for k in range(K):
-            if _live(i, k, d, rm, lobe_index):
-                scale = -0.5 / v[k]
-                out[row, 0] = d[i] * d[i] * scale
-                for a in range(3):
-                    out[row, 1 + a] = r[i, a] * r[i, a] * scale
-                row += 1
-    return out[:row]
-
-
-@njit(cache=True, nogil=True)
-def _gaussian_sums(values, d, cos, axis_pmf, v, rm, disk, weights, lobe_index):
-    """f (h, 3) and p (h,) from the exp of `_gaussian_exponents` (R_k = that / (2 pi v_k)), summed over
-    the live lobes of each hit."""
+def _gaussian_terms_kernel(d, r, cos, axis_pmf, v, rm, disk, weights, lobe_index):
+    """f (h, 3) and p (h,) of Gaussian lobes (R_k(x) = exp(-x^2 / 2 v_k) / (2 pi v_k)) in one pass,
+    summed over the live lobes of each hit: d < Rm_k, and k the hit's lobe when `lobe_index` is not
+    empty. Scalar exp in the loop: no (hit, lobe, axis) temporaries (measured 2x faster than
+    numpy's exp over them on this project's VM)."""
     h, K = len(d), len(v)
     f, p = np.zeros((h, 3)), np.zeros(h)
-    row = 0
+    scale, norm = -0.5 / v, 1.0 / (2.0 * math.pi * v)
     for i in range(h):
         for k in range(K):
-            if not _live(i, k, d, rm, lobe_index):
+            if not (d[i] < rm[k] and (len(lobe_index) == 0 or lobe_index[i] == k)):
                 continue
-            norm = 1.0 / (2.0 * math.pi * v[k])
-            value = values[row, 0] * norm
+            value = math.exp(d[i] * d[i] * scale[k]) * norm[k]
             for c in range(3):
                 f[i, c] += value * weights[k, c]
             term = 0.0
             for a in range(3):
                 if axis_pmf[a] > 0:
-                    term += axis_pmf[a] * cos[i, a] * (values[row, 1 + a] * norm)
-            p[i] += disk[k] * term
-            row += 1
+                    term += axis_pmf[a] * cos[i, a] * math.exp(r[i, a] * r[i, a] * scale[k])
+            p[i] += disk[k] * norm[k] * term
     return f, p
 
 
 def _gaussian_terms(gaussians, axis_pmf, lobe_index, d, r, cos):
-    """f and p of Gaussian lobes: exponents by one loop, numpy's vectorised exp over all of them (a
-    scalar exp per term costs 2-3x more), the sums by another loop."""
+    """f and p of Gaussian lobes (`_gaussian_terms_kernel`)."""
     v, rm, disk, weights = gaussians
-    values = _gaussian_exponents(d, r, v, rm, lobe_index)
-    return _gaussian_sums(np.exp(values, out=values), d, cos, np.asarray(axis_pmf, dtype=np.float64), v, rm,
-                          disk, weights, lobe_index)
+    return _gaussian_terms_kernel(d, r, cos, np.asarray(axis_pmf, dtype=np.float64), v, rm, disk, weights,
+                                  lobe_index)
 
 
 def _lobe_values(lobe, d, r_used, axis_cos):

@@ -1,24 +1,27 @@
 """Running per-point moments, merged batch by batch, and what the verdicts need per pixel.
 
-`Moments`: count, mean, sum of squared deviations and of the channel pairs'
-cross deviations (Chan, Golub & LeVeque 1979, pairwise update: no
-cancellation however many samples are accumulated).
+`Moments`: count, mean, sums of squared and cubed deviations and of the
+channel pairs' cross deviations (Chan, Golub & LeVeque 1979 for the second
+moments, Pébay 2008 eq. 2.1 for the third: pairwise updates, no cancellation
+however many samples are accumulated).
 `PixelMoments` adds, per pixel, the sums of its samples in each batch of
-`bssrdf_api.batches` and its largest samples (`bssrdf_api.tail`).
+`bssrdf_api.batches` and its largest samples (`bssrdf_api.tail`), all in one
+pass over a tile's samples (`_accumulate`, numba).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from bssrdf_api.batches import BATCHES, batch_counts, batch_of
-from bssrdf_api.tail import keep_largest
+from bssrdf_api.batches import BATCHES, batch_counts
+from bssrdf_api.tail import PER_PIXEL
 
 PAIRS = ((0, 1), (0, 2), (1, 2))  # channel pairs of the cross moments: RG, RB, GB
 
 
 class Moments:
-    """Count, mean, M2 and cross M2 (channel pairs `PAIRS`) of the per-sample values at each of
+    """Count, mean, M2, M3 and cross M2 (channel pairs `PAIRS`) of the per-sample values at each of
     `m` points (3 channels)."""
 
     def __init__(self, m: int):
@@ -26,18 +29,23 @@ class Moments:
         self.mean = np.zeros((m, 3))
         self.m2 = np.zeros((m, 3))
         self.cross = np.zeros((m, 3))
+        self.m3 = np.zeros((m, 3))
 
     def add(self, values: np.ndarray) -> None:
         """Merge a batch of values, shape (m, s, 3)."""
         mean = values.mean(axis=1)
         dev = values - mean[:, None, :]
-        self.merge(values.shape[1], mean, (dev**2).sum(axis=1), _pairs(dev, dev).sum(axis=1))
+        dev2 = dev * dev
+        self.merge(values.shape[1], mean, dev2.sum(axis=1), _pairs(dev, dev).sum(axis=1),
+                   (dev2 * dev).sum(axis=1))
 
-    def merge(self, count: int, mean: np.ndarray, m2: np.ndarray, cross: np.ndarray) -> None:
+    def merge(self, count: int, mean: np.ndarray, m2: np.ndarray, cross: np.ndarray, m3: np.ndarray) -> None:
         """Merge the moments of `count` other samples at the same points."""
         total = self.count + count
         delta = mean - self.mean
         weight = self.count * count / total
+        self.m3 = (self.m3 + m3 + delta**3 * weight * (self.count - count) / total
+                   + 3.0 * delta * (self.count * m2 - count * self.m2) / total)
         self.mean = self.mean + delta * (count / total)
         self.m2 = self.m2 + m2 + delta * delta * weight
         self.cross = self.cross + cross + _pairs(delta, delta) * weight
@@ -55,6 +63,10 @@ class Moments:
             return np.full_like(self.mean, np.inf)
         return self.cross / (self.count - 1) / self.count
 
+    def third_moment_of_mean(self) -> np.ndarray:
+        """``M3 / count^3``: the samples' third central moment scaled as the mean's (0 with one sample)."""
+        return self.m3 / float(self.count) ** 3
+
 
 def _pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Products of the channel pairs `PAIRS` along the last axis."""
@@ -71,19 +83,62 @@ class PixelMoments(Moments):
         super().__init__(len(pixel))
         self.pixel, self.spp = np.asarray(pixel, dtype=np.int64), int(spp)
         self.batch_sums = np.zeros((len(pixel), BATCHES, 3))
-        self.largest = None
+        self.largest = np.full((len(pixel), PER_PIXEL), -np.inf)  # each pixel's largest sample sizes
 
     def add(self, values: np.ndarray) -> None:
-        m, s, _ = values.shape
-        which = batch_of(self.pixel[:, None], self.count + np.arange(s)[None, :], self.spp)   # (m, s)
-        cell = (np.arange(m)[:, None] * BATCHES + which).ravel()
-        for c in range(3):
-            self.batch_sums[..., c] += np.bincount(cell, weights=values[..., c].ravel(),
-                                                   minlength=m * BATCHES).reshape(m, BATCHES)
-        self.largest = keep_largest(self.largest, values.sum(axis=2))
-        super().add(values)
+        """Merge the next ``s`` samples of every pixel, ``values`` (m, s, 3)."""
+        values = np.ascontiguousarray(values, dtype=np.float64)
+        _accumulate(values, self.count, self.pixel, self.spp, self.mean, self.m2, self.m3, self.cross,
+                    self.batch_sums, self.largest)
+        self.count += values.shape[1]
 
     def batch_means(self) -> np.ndarray:
         """Per-pixel batch means (m, BATCHES, 3), 0 in batches that hold none of the pixel's samples."""
         counts = batch_counts(self.pixel, self.spp)[..., None]
         return np.where(counts > 0, self.batch_sums / np.maximum(counts, 1), 0.0)
+
+
+@njit(cache=True, nogil=True)
+def _accumulate(values, count, pixel, spp, mean, m2, m3, cross, batch_sums, largest):
+    """`PixelMoments.add` in one pass, in place: per pixel, the batch's own mean, M2, M3 and cross M2
+    merged as in `Moments.merge`, its samples added to their batches (`bssrdf_api.batches` rule) and
+    their sizes (channel sums) to the pixel's `PER_PIXEL` largest (the smallest kept is replaced)."""
+    m, s = values.shape[0], values.shape[1]
+    total = count + s
+    weight = count * s / total
+    for i in range(m):
+        for k in range(s):
+            sample = count + k
+            b = (sample * BATCHES) // spp if spp >= BATCHES else (pixel[i] * spp + sample) % BATCHES
+            size = values[i, k, 0] + values[i, k, 1] + values[i, k, 2]
+            for c in range(3):
+                batch_sums[i, b, c] += values[i, k, c]
+            low = 0
+            for j in range(1, largest.shape[1]):
+                if largest[i, j] < largest[i, low]:
+                    low = j
+            if size > largest[i, low]:
+                largest[i, low] = size
+        own, delta = np.empty(3), np.empty(3)
+        for c in range(3):
+            acc = 0.0
+            for k in range(s):
+                acc += values[i, k, c]
+            own[c] = acc / s
+            delta[c] = own[c] - mean[i, c]
+        for p in range(3):
+            a, b = (0, 0, 1)[p], (1, 2, 2)[p]
+            acc = 0.0
+            for k in range(s):
+                acc += (values[i, k, a] - own[a]) * (values[i, k, b] - own[b])
+            cross[i, p] += acc + delta[a] * delta[b] * weight
+        for c in range(3):
+            acc2, acc3 = 0.0, 0.0
+            for k in range(s):
+                d = values[i, k, c] - own[c]
+                acc2 += d * d
+                acc3 += d * d * d
+            m3[i, c] += (acc3 + delta[c] ** 3 * weight * (count - s) / total
+                         + 3.0 * delta[c] * (count * acc2 - s * m2[i, c]) / total)
+            m2[i, c] += acc2 + delta[c] * delta[c] * weight
+            mean[i, c] += delta[c] * (s / total)

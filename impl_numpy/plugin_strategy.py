@@ -124,7 +124,7 @@ class StrategyImplementation:
         start = time.perf_counter()
         points, normals, mask, ctx = shading_points(scene, profile)
         h, w = mask.shape
-        mean, var = np.zeros((h, w, 3)), np.zeros((h, w, 3))
+        mean, var, m3 = np.zeros((h, w, 3)), np.zeros((h, w, 3)), np.zeros((h, w, 3))
         batches, largest = np.zeros((h, w, BATCHES, 3)), np.full((h, w, PER_PIXEL), -np.inf)
         tiles_x = -(-w // TILE)
         tiles = [(ty, tx) for ty in range(-(-h // TILE)) for tx in range(tiles_x)]
@@ -137,7 +137,7 @@ class StrategyImplementation:
             if i.size:
                 rng = rng_for(seed, scene.digest, profile.spec, self.name, strategy.name, ty * tiles_x + tx)
                 m = self._moments(ctx, strategy, points[i, j], normals[i, j], i * w + j, int(spp), rng, stats)
-                mean[i, j], var[i, j] = m.mean, m.variance_of_mean()
+                mean[i, j], var[i, j], m3[i, j] = m.mean, m.variance_of_mean(), m.third_moment_of_mean()
                 batches[i, j], largest[i, j] = m.batch_means(), m.largest
             return stats
 
@@ -147,7 +147,7 @@ class StrategyImplementation:
         stats = {k: sum(p[k] for p in parts) for k in ("probe_rays", "zero_pdf_hits")}
         return RenderResult(mean=mean, var=var, mask=mask, spp=int(spp), seconds=time.perf_counter() - start,
                             probe_rays=stats["probe_rays"], warnings=self._warnings(stats, ctx),
-                            extra=dict(ctx.describe(), strategy_hook=self.name), batches=batches,
+                            extra=dict(ctx.describe(), strategy_hook=self.name), m3=m3, batches=batches,
                             **tail_fields(largest[mask], mean[mask].sum(axis=1)))
 
     def estimate_point(self, scene, profile, strategy, point, spp, seed) -> PointEstimate:

@@ -94,7 +94,7 @@ def estimate_point(scene, profile, strategy, point, spp, seed) -> PointEstimate:
     with ThreadPoolExecutor(_workers(None)) as pool:
         parts = list(pool.map(job, range(len(chunks))))
     for moments, _ in parts:  # in chunk order: the result does not depend on the thread count
-        total.merge(moments.count, moments.mean, moments.m2, moments.cross)
+        total.merge(moments.count, moments.mean, moments.m2, moments.cross, moments.m3)
     stats = _merge([s for _, s in parts])
     stderr = np.sqrt(total.variance_of_mean()[0])
     return PointEstimate(value=total.mean[0], stderr=stderr, samples=int(spp),
@@ -108,7 +108,7 @@ def render(scene, profile, strategy, spp, seed, progress=False, threads=None) ->
     _check(spp, seed)
     points, normals, mask, ctx = shading_points(scene, profile)
     h, w = mask.shape
-    mean, var, cov = np.zeros((h, w, 3)), np.zeros((h, w, 3)), np.zeros((h, w, 3))
+    mean, var, cov, m3 = (np.zeros((h, w, 3)) for _ in range(4))
     batches, largest = np.zeros((h, w, BATCHES, 3)), np.full((h, w, PER_PIXEL), -np.inf)
     tiles_x = -(-w // TILE)
     tiles = [(ty, tx) for ty in range(-(-h // TILE)) for tx in range(tiles_x)]
@@ -125,6 +125,7 @@ def render(scene, profile, strategy, spp, seed, progress=False, threads=None) ->
             rng = rng_for(seed, scene.digest, profile.spec, strategy.name, ty * tiles_x + tx)
             m = _run_batches(ctx, strategy, points[i, j], normals[i, j], i * w + j, int(spp), rng, stats)
             mean[i, j], var[i, j], cov[i, j] = m.mean, m.variance_of_mean(), m.covariance_of_mean()
+            m3[i, j] = m.third_moment_of_mean()
             batches[i, j], largest[i, j] = m.batch_means(), m.largest
         stats["cpu_seconds"] = time.thread_time() - job_start
         return stats
@@ -143,5 +144,5 @@ def render(scene, profile, strategy, spp, seed, progress=False, threads=None) ->
                  job_cpu_seconds=sum(p["cpu_seconds"] for p in parts), threads=_workers(threads))
     return RenderResult(mean=mean, var=var, mask=mask, spp=int(spp), seconds=time.perf_counter() - start,
                         probe_rays=stats["probe_rays"], warnings=_warnings(stats) + ctx.warnings(), extra=extra,
-                        cov=cov, batches=batches, **tail_fields(largest[mask], mean[mask].sum(axis=1)))
+                        cov=cov, m3=m3, batches=batches, **tail_fields(largest[mask], mean[mask].sum(axis=1)))
 

@@ -38,6 +38,7 @@ from metrics.sidak import sidak_level, sidak_p
 REF_PRECISION = 2.0**-24  # relative rounding of a float32 reference (EXR cache)
 POOLED_MIN_SPP = 256      # from here on each pixel's own covariance is used (below: the batches)
 MIN_EFFECTIVE_SAMPLES = 10   # image mean^2 / its variance below this: too few informative samples to test
+SKEWNESS_MAX = 0.1        # |skewness| of the image-mean error above this: its normal (t, F) law does not hold
 RANK_TOLERANCE = 1e-9     # eigenvalues of the error covariance below this share of the largest are rounding
 
 
@@ -53,6 +54,7 @@ class ImageError:
     batches: int        # batches used (0: none)
     ref_level: np.ndarray  # (3,) image mean of the reference
     effective: float    # effective samples of the image mean, max over channels of mean^2 / own variance
+    skewness: float = math.nan  # |skewness| of the error under the null, max over channels (NaN: no m3)
 
 
 def batch_errors(batches: np.ndarray, ref: np.ndarray, mask: np.ndarray, spp: int) -> np.ndarray:
@@ -70,8 +72,36 @@ def batch_errors(batches: np.ndarray, ref: np.ndarray, mask: np.ndarray, spp: in
     return sums[keep] / total[keep, None]
 
 
-def image_error(mean, var, ref, mask, spp, ref_var=None, batches=None, cov=None) -> ImageError | None:
+def error_skewness(mean, var, m3, ref, mask, spp) -> float:
+    """Skewness of the image-mean error under the null, ``max_c |k3_c| / k2_c^1.5``, from each pixel's
+    moments about its reference value (exact centres under the null, so valid from one sample).
+
+    With ``delta = mean - ref``, ``M2 = var spp (spp - 1)`` and ``M3 = m3 spp^3`` (bssrdf_api.exr):
+    ``sum_s (x_s - ref)^2 = M2 + spp delta^2`` and ``sum_s (x_s - ref)^3 = M3 + 3 delta M2 + spp delta^3``,
+    whose sums over the pixels estimate ``k2`` and ``k3`` of the sum of all samples without bias
+    under the null. NaN without `m3`.
+    """
+    if m3 is None:
+        return math.nan
+    mask = np.asarray(mask, dtype=bool)
+    delta = np.asarray(mean, dtype=np.float64)[mask] - np.asarray(ref, dtype=np.float64)[mask]
+    m2 = np.asarray(var, dtype=np.float64)[mask] * spp * (spp - 1) if spp > 1 else np.zeros_like(delta)
+    s2 = np.sum(m2 + spp * delta**2, axis=0)
+    s3 = np.sum(np.asarray(m3, dtype=np.float64)[mask] * float(spp) ** 3 + 3 * delta * m2 + spp * delta**3, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = np.where(s2 > 0, np.abs(s3) / s2**1.5, 0.0)
+    return float(np.max(g)) if np.all(np.isfinite(g)) else math.nan
+
+
+def image_error(mean, var, ref, mask, spp, ref_var=None, batches=None, cov=None, m3=None) -> ImageError | None:
     """The image-mean error and its covariance; None when undefined (no pixel, NaN, no variance)."""
+    err = _image_error(mean, var, ref, mask, spp, ref_var, batches, cov)
+    if err is not None and ref_var is None:
+        err.skewness = error_skewness(mean, var, m3, ref, mask, spp)
+    return err
+
+
+def _image_error(mean, var, ref, mask, spp, ref_var, batches, cov) -> ImageError | None:
     mask = np.asarray(mask, dtype=bool)
     m, r = np.asarray(mean, dtype=np.float64)[mask], np.asarray(ref, dtype=np.float64)[mask]
     n = len(m)
@@ -131,13 +161,25 @@ def distinct_channels(err: ImageError) -> np.ndarray:
     return np.array(keep)
 
 
+def testable(err: ImageError) -> bool:
+    """Whether the error's law is near enough to normal for `p_value`: at least `MIN_EFFECTIVE_SAMPLES`
+    effective samples and a skewness of at most `SKEWNESS_MAX` (unknown skewness: tested).
+
+    An image whose probes almost never found the light has a variance estimate of about 0 and an
+    estimate far below the truth (a kernel of 350 mm around a 1 mm cube at 256 spp: 0.2 expected
+    hits in the image). A skewed error (rare large samples: uniform-disk over skin's 9.6 mm radius
+    finds the narrowest lobe with probability ~1e-3) is mostly below its mean with a variance
+    estimate that misses the rare samples: the test rejects far more often than its level. By
+    Edgeworth's expansion of the studentized mean (Hall 1992, §2.6) the two-sided size error grows
+    as ``g^2 z^5 phi(z) / 9``: at ``g = 0.1`` about 20% of a 1% level. Measured: docs/statistics.md.
+    """
+    return err.effective >= MIN_EFFECTIVE_SAMPLES and not err.skewness > SKEWNESS_MAX
+
+
 def p_value(err: ImageError) -> float:
     """The job's p-value under ``E[d] = 0``: Hotelling's T² (chi-square with a known covariance) when
-    `joint`, else Šidák over the channels' tests. NaN with fewer than `MIN_EFFECTIVE_SAMPLES`
-    effective samples: an image whose probes almost never found the light has a variance estimate
-    of about 0 and an estimate far below the truth (a kernel of 350 mm around a 1 mm cube at 256
-    spp: 0.2 expected hits in the image), which no test on that variance can judge."""
-    if err.effective < MIN_EFFECTIVE_SAMPLES:
+    `joint`, else Šidák over the channels' tests; NaN when not `testable`."""
+    if not testable(err):
         return math.nan
     if err.joint:
         values, vectors = _principal(err.cov)

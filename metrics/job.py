@@ -32,7 +32,7 @@ MIN_EFFECTIVE_SAMPLES = 100  # pixel-channels with fewer (mean^2 / var) are not 
 CONSTANT_SAMPLES = 1e-12  # a variance below (1e-12 mean)^2 is rounding: the samples were all equal
 
 METRIC_NAMES = ("variance_mean", "bias", "bias_ci_low", "bias_ci_high", "bias_stderr", "bias_p_sidak",
-                "bias_p_run", "bias_detected", "bias_mdb", "bias_batches", "variance_finite", "tail_index",
+                "bias_p_run", "bias_detected", "bias_mdb", "bias_batches", "bias_skewness", "variance_finite", "tail_index",
                 "tail_index_low", "tail_index_high", "max_sample_ratio", "min_denominator", "rmse", "relmse",
                 "ssim", "flip", "ttuv", "seconds", "probe_rays_per_s", "nan_count", "inf_count") \
     + UNIFORMITY_NAMES + TIMING_NAMES
@@ -73,24 +73,27 @@ def bias_metrics(result, ref: np.ndarray, mask: np.ndarray, ref_var: np.ndarray 
     channels' covariance in ``se``. ``bias_p_run`` is the
     p-value of a run of this one job (the store Holm-adjusts it over a run); ``bias_detected``
     is ``bias_p_run < alpha``, NaN (not testable) when the variance verdict is infinite. With
-    too few effective samples (`metrics.bias.MIN_EFFECTIVE_SAMPLES`) only ``bias`` is given.
+    too few effective samples or a skewed error (`metrics.bias.testable`) only ``bias`` and
+    ``bias_skewness`` (the error's skewness under the null) are given.
     ``bias_mdb`` is the relative bias detected with 80% power at level `alpha`.
     """
     err = bias.image_error(result.mean, result.var, ref, mask, result.spp, ref_var,
-                           getattr(result, "batches", None), getattr(result, "cov", None))
+                           getattr(result, "batches", None), getattr(result, "cov", None),
+                           getattr(result, "m3", None))
     if err is None:
         d = _masked(result.mean, mask) - _masked(ref, mask)
         return {"bias": float(d.mean()) if d.size and np.all(np.isfinite(d)) else math.nan}
     b = float(err.d.mean())
     p = bias.p_value(err)
-    if math.isnan(p):  # too few effective samples: the variance itself is unknown
-        return {"bias": b, "bias_batches": float(err.batches)}
+    if math.isnan(p):  # too few effective samples or too skewed: the test's law does not hold
+        return {"bias": b, "bias_batches": float(err.batches), "bias_skewness": err.skewness}
     se, q = bias.interval(err, level)
     testable = variance_finite != 0.0
     return {"bias": b, "bias_ci_low": b - q * se, "bias_ci_high": b + q * se, "bias_stderr": se,
             "bias_p_sidak": p, "bias_p_run": p if testable else math.nan,
             "bias_detected": float(p < alpha) if testable else math.nan,
-            "bias_mdb": bias.minimum_detectable_bias(err, alpha), "bias_batches": float(err.batches)}
+            "bias_mdb": bias.minimum_detectable_bias(err, alpha), "bias_batches": float(err.batches),
+            "bias_skewness": err.skewness}
 
 
 def variance_metrics(result, mask: np.ndarray) -> dict:

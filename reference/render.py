@@ -57,13 +57,15 @@ def primary_hits(scene: Scene):
 
 def render(scene: Scene, profile: Profile, strategy: Strategy, spp: int, seed: int,
            progress: bool = False, threads=None) -> RenderResult:
-    """Render the scene's camera view: per-pixel mean, variance of the mean, batch means and largest samples."""
+    """Render the scene's camera view: per-pixel mean, variance and third moment of the mean, batch means and
+    largest samples."""
     start = time.perf_counter()
     points, normals, mask = primary_hits(scene)
     h, w = mask.shape
     mean = np.zeros((h, w, 3))
     var = np.zeros((h, w, 3))
     cov = np.zeros((h, w, 3))  # covariance of the mean between channels R-G, R-B, G-B
+    m3 = np.zeros((h, w, 3))   # third central moment of the samples / spp^2 (scaled as the mean's)
     batches, largest = np.zeros((h, w, BATCHES, 3)), np.full((h, w, PER_PIXEL), -np.inf)
     record = {}  # the smallest axis denominator over the image (reference.estimator)
     tiles_x = -(-w // TILE)
@@ -80,13 +82,14 @@ def render(scene: Scene, profile: Profile, strategy: Strategy, spp: int, seed: i
                 mean[i, j] = s.mean(axis=0)
                 var[i, j] = s.var(axis=0, ddof=1) / spp if spp > 1 else np.inf  # undefined from one sample
                 cov[i, j] = _channel_covariance(s) / spp if spp > 1 else np.inf
+                m3[i, j] = ((s - mean[i, j]) ** 3).sum(axis=0) / float(spp) ** 3
                 batches[i, j] = batch_means(s[None], np.array([i * w + j]), spp)[0]
                 largest[i, j] = keep_largest(None, s.sum(axis=1)[None])[0]
                 bar.update()
     bar.close()
     return RenderResult(mean=mean, var=var, mask=mask, spp=spp, seconds=time.perf_counter() - start,
                         probe_rays=int(mask.sum()) * spp, warnings=_nonfinite_warning(mean),
-                        cov=cov, batches=batches, min_denominator=_finite_or_none(record.get("min_denominator")),
+                        cov=cov, m3=m3, batches=batches, min_denominator=_finite_or_none(record.get("min_denominator")),
                         **tail_fields(largest[mask], mean[mask].sum(axis=1)))
 
 

@@ -4,7 +4,8 @@ A small calibration suite (embree, 16 x 16 px, `bssrdf-bench run`): 60 jobs
 unbiased by construction (axis MIS) over 10 seeds at 16 spp (batch means) and
 256 spp (pooled covariance), and
 axis `normal` at the cube's edges at 1024 spp (a bias of tens of standard
-errors). The unbiased jobs' p-values pass a KS test of uniformity at 1e-3 and
+errors). The unbiased jobs' p-values (those the skewness guard lets through: 40 of 60, all 30 at 256 spp)
+pass a KS test of uniformity at 1e-3 and
 none is flagged by the run-level verdict (Holm over the run: family-wise
 false-positive rate 1%); the biased jobs are all flagged (their p-values are
 below 1e-30, measured). The full measurement (1390 jobs): docs/statistics.md.
@@ -54,9 +55,11 @@ def test_calibration_suite(tmp_path):
     done = bench("run", suite, "--store", tmp_path / "s.sqlite", "--json", timeout=900)
     assert done.returncode == 0, done.stderr
     results = Store(tmp_path / "s.sqlite").results(json.loads(done.stdout)["run_id"])
-    null = results[[unbiased_by_construction(s) for s in results["strategy"]]]
+    null = results[[unbiased_by_construction(s, sc) for s, sc in zip(results["strategy"], results["scene"])]]
     biased = results.drop(null.index)
     assert len(null) == 60 and len(biased) == 2
-    assert stats.kstest(null["bias_p_sidak"], "uniform").pvalue > 1e-3
-    assert np.all(null["bias_detected"] == 0.0)
+    tested = null["bias_p_sidak"].dropna()  # skin at 16 spp: some errors too skewed to test
+    assert len(tested) >= 35 and np.all(null["bias_skewness"].notna())
+    assert stats.kstest(tested, "uniform").pvalue > 1e-3
+    assert not np.any(null["bias_detected"] == 1.0)
     assert np.all(biased["bias_detected"] == 1.0)

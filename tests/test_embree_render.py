@@ -31,7 +31,7 @@ def test_render_command_writes_the_exr_channels_and_header(tmp_path):
                  "--lobe", "single", "--hits", "reservoir-4", "--spp", "4", "--seed", "3", "--out", out)
     assert done.returncode == 0, done.stderr
     channels, meta = read_exr(out)
-    assert sorted(c for c in channels if not c.startswith(("batch.", "cov."))) == CHANNELS  # + API 1.1 data
+    assert sorted(c for c in channels if not c.startswith(("batch.", "cov.", "m3."))) == CHANNELS  # + API 1.1-1.2 data
     assert {k: meta[k] for k in ("scene", "strategy", "spp", "seed", "impl")} == {
         "scene": "corner", "strategy": "mis-pbrt/single/reservoir-4", "spp": 4, "seed": 3, "impl": "embree"}
     assert meta["profile"] == parse_profile("skin").spec and meta["version"]

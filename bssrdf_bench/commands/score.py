@@ -22,7 +22,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from bssrdf_api.errors import InputError
-from bssrdf_api.exr import read_exr, readable_exr, split_batches, split_channels, write_exr
+from bssrdf_api.exr import read_exr, readable_exr, split_batches, split_channels, split_third_moment, write_exr
 from bssrdf_api.registry import GROUND_TRUTH, implementation_names
 from bssrdf_api.results import RenderResult
 from bssrdf_api.scene import load_scene
@@ -34,7 +34,8 @@ from metrics.job import job_metrics
 HELP = "score an outside OpenEXR image of a scene's camera view against the exact value or a ground truth"
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 UNKNOWN_SPP = 2  # the variance-channel test needs spp >= 2; spp itself matters only to batch means
-SHOWN = ("bias", "bias_p_sidak", "bias_p_run", "bias_detected", "bias_mdb", "bias_batches", "variance_finite",
+SHOWN = ("bias", "bias_p_sidak", "bias_p_run", "bias_detected", "bias_mdb", "bias_batches", "bias_skewness",
+         "variance_finite",
          "relmse", "rmse", "ssim", "flip", "variance_mean", "nan_count", "inf_count")
 NO_VARIANCE = "no var.R var.G var.B channels: error metrics only; the bias test needs the variance of each pixel's mean"
 
@@ -89,7 +90,7 @@ def read_image(path: str, resolution: tuple[int, int]):
     if have and len(have) < 3:
         raise InputError("IMAGE", f"{path} has var.{', var.'.join(have)} but not all of var.R var.G var.B")
     var = np.stack([channels[f"var.{c}"].astype(np.float64) for c in "RGB"], axis=-1) if have else None
-    return mean, var, split_batches(channels), header
+    return mean, var, split_batches(channels), split_third_moment(channels), header
 
 
 def check_seen(var: np.ndarray, batches: np.ndarray | None, mask: np.ndarray, path: str) -> None:
@@ -139,7 +140,7 @@ def score(args) -> dict:
     """Read, check and score the image; nothing is written. The metrics, notes and what `--store` needs."""
     _check_args(args)
     scene, profile = load_scene(args.scene), parse_profile(args.profile)
-    mean, var, batches, header = read_image(args.image, scene.camera.resolution)
+    mean, var, batches, m3, header = read_image(args.image, scene.camera.resolution)
     has_var = var is not None
     if has_var:  # before the reference is computed: bad input costs nothing
         check_seen(var, batches, primary_hits(scene)[2], args.image)
@@ -148,14 +149,15 @@ def score(args) -> dict:
     spp = _spp(args, header)
     if not has_var:
         notes.append(NO_VARIANCE)
-        var, batches = np.full(mean.shape, np.nan), None
+        var, batches, m3 = np.full(mean.shape, np.nan), None, None
     elif spp is None:
-        notes.append("spp unknown (give --spp): batch means are not used; the bias test used the variances")
-        batches = None  # which samples a batch holds follows from spp (bssrdf_api.batches)
+        notes.append("spp unknown (give --spp): batch means and m3 are not used; the bias test used the variances")
+        batches = m3 = None  # which samples a batch holds, and M2 from var, follow from spp
     seen = mask[..., None]
     result = RenderResult(mean=np.where(seen, mean, 0.0), var=np.where(seen, var, 0.0), mask=mask,
                           spp=(spp or UNKNOWN_SPP) if has_var else 1, seconds=math.nan, probe_rays=0,
-                          batches=None if batches is None else np.where(seen[..., None], batches, 0.0))
+                          batches=None if batches is None else np.where(seen[..., None], batches, 0.0),
+                          m3=None if m3 is None else np.where(seen, m3, 0.0))
     metrics = job_metrics(result, ref_mean, mask, ref_var)
     return {"metrics": metrics, "notes": notes, "spp": spp, "pixels": int(mask.sum()), "result": result,
             "reference": ref, "reference_file": ref_file}

@@ -1,7 +1,8 @@
 """The report's "Calibration" section: are the bias test's p-values uniform on unbiased jobs? (issue 11)
 
 Over the jobs of a run whose strategy is unbiased by construction (axis MIS:
-every face is reachable; not a peer, not axis `normal`, not the baseline),
+every face is reachable; not a peer; axis `normal` and the uniform-disk
+baseline only on the flat scenes, whose every face is perpendicular to it),
 per spp: the share of ``bias_p_sidak`` below 0.01 and 0.05 with Clopper-Pearson
 99% intervals, a KS test of uniformity, the spread of ``bias / bias_stderr``
 (1 when the interval has its true width) and the run-level alarms; and a QQ
@@ -20,15 +21,19 @@ from reports.html.templates import render
 from reports.plots import colour, figure, styled, svg
 
 LEVEL = 0.99  # level of the binomial intervals and of the QQ band
+FLAT_SCENES = ("plane", "slab", "slab-thin", "slab-thick")  # built-in scenes whose faces all face the normal axis
 
 
-def unbiased_by_construction(strategy: str) -> bool:
-    """Axis MIS with a SPEC §3 estimator: unbiased everywhere (peers, axis `normal` and the baseline may not be)."""
+def unbiased_by_construction(strategy: str, scene: str | None = None) -> bool:
+    """Axis MIS with a SPEC §3 estimator: unbiased everywhere; axis `normal` and the uniform disk
+    (probes along the normal) on `FLAT_SCENES`; peers never (they may not be)."""
     try:
         s = Strategy.parse(strategy)
     except Exception:  # noqa: BLE001 - a volpath or plug-in strategy: not ours to vouch for
         return False
-    return s.peer is None and not s.baseline and s.axis != "normal"
+    if s.peer is not None:
+        return False
+    return (not s.baseline and s.axis != "normal") or scene in FLAT_SCENES
 
 
 def share(count: int, n: int, level: float = LEVEL) -> dict:
@@ -39,7 +44,8 @@ def share(count: int, n: int, level: float = LEVEL) -> dict:
 
 def null_jobs(results):
     """The jobs unbiased by construction that have a p-value."""
-    unbiased = np.array([unbiased_by_construction(s) for s in results["strategy"]], dtype=bool)
+    unbiased = np.array([unbiased_by_construction(s, sc) for s, sc in zip(results["strategy"], results["scene"])],
+                        dtype=bool)
     return results[unbiased & results["bias_p_sidak"].notna().to_numpy()]
 
 

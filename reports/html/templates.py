@@ -2,8 +2,8 @@
 
 ``render("name.html", **context)`` returns a `markupsafe.Markup`, so a section's
 HTML can be placed in another template without being escaped twice. Templates
-see the filter ``fmt`` and the functions ``value``, ``is_best`` and ``isfinite``
-(`reports.html.format`); None is written as nothing.
+see the filter ``fmt``, the functions ``value``, ``is_best`` and ``isfinite``
+(`reports.html.format`) and the bias test's ``skewness_max``; None is written as nothing.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import math
 from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
 from markupsafe import Markup
 
+from metrics.bias import SKEWNESS_MAX
 from reports.html.format import fmt, is_best, value
 
 
@@ -23,7 +24,7 @@ def environment() -> Environment:
                       undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
                       finalize=lambda v: "" if v is None else v)
     env.filters["fmt"] = fmt
-    env.globals.update(value=value, is_best=is_best, isfinite=math.isfinite)
+    env.globals.update(value=value, is_best=is_best, isfinite=math.isfinite, skewness_max=SKEWNESS_MAX)
     return env
 
 
