@@ -1,0 +1,80 @@
+"""A run's outcome as a short Markdown page: what a measured figure in the README is backed by.
+
+    .venv/bin/python -m tools.run_summary RUN_ID [--store results/bssrdf.sqlite] [--groups 5]
+
+Prints the run's commit, wall time, the wall time of each suite group and of its first
+`--groups` groups together (the jobs they share with an older suite), failed jobs, the run-level
+bias alarms by strategy, scene and profile (with the p-value range), and the jobs not testable
+(variance not finite, error too skewed). The output is committed under ``docs/measured/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import pandas as pd
+
+from metrics.bias import SKEWNESS_MAX
+from reports.run_timing import group_times, run_times, suite_groups
+from suites.store import Store
+
+
+def _minutes(seconds: float) -> str:
+    return "—" if not math.isfinite(seconds) else f"{int(seconds // 60)} min {seconds % 60:04.1f} s"
+
+
+def first_groups_span(results: pd.DataFrame, groups: dict[str, str], names: list[str]) -> float:
+    """Wall time from the first start to the last end of the jobs of groups `names`."""
+    jobs = results[results["job_key"].map(lambda k: groups.get(k) in names)]
+    seconds = pd.to_numeric(jobs["seconds"], errors="coerce").fillna(0.0)
+    ends = pd.to_datetime(jobs["finished_at"], utc=True, format="ISO8601")
+    return float((ends.max() - (ends - pd.to_timedelta(seconds, unit="s")).min()).total_seconds())
+
+
+def summary(store: Store, run_id: str, first: int) -> str:
+    run = store.run(run_id)
+    results = store.results(run_id)
+    groups = suite_groups(run["suite"])
+    times = run_times(run, results, groups)
+    order = list(dict.fromkeys(groups.values()))
+    lines = [f"# Run {run_id}", "",
+             f"suite `{run['suite']}`, commit `{run.get('git_commit')}`"
+             f"{' (dirty)' if run.get('git_dirty') else ''}, status {run['status']}, "
+             f"{len(results)} jobs, {int((results['status'] != 'ok').sum())} failed, "
+             f"wall time {_minutes(times['wall_s'])}", "", "| group | jobs | wall time | job time |", "|---|---|---|---|"]
+    for name, t in group_times(results, groups).items():
+        lines.append(f"| {name} | {t['jobs']} | {_minutes(t['wall_s'])} | {_minutes(t['job_s'])} |")
+    if order and first:
+        names = order[:first]
+        lines += ["", f"The first {len(names)} groups ({', '.join(names)}) together: "
+                      f"{_minutes(first_groups_span(results, groups, names))} wall time."]
+    alarms = results[results["bias_detected"] == 1.0]
+    lines += ["", f"## Run-level bias alarms: {len(alarms)}", "",
+              "| strategy | scene | profile | spp | jobs | job p-values |", "|---|---|---|---|---|---|"]
+    for key, g in alarms.groupby(["strategy", "scene", "profile"]):
+        spp = ", ".join(str(int(s)) for s in sorted(g["spp"].unique()))
+        p = g["bias_p_sidak"]
+        lines.append(f"| {key[0]} | {key[1]} | {key[2]} | {spp} | {len(g)} | {p.min():.1e} – {p.max():.1e} |")
+    infinite = int((results["variance_finite"] == 0.0).sum())
+    skewed = int(((results["bias_skewness"] > SKEWNESS_MAX) & results["bias_p_sidak"].isna()).sum())
+    tested = int(results["bias_p_sidak"].notna().sum())
+    lines += ["", f"Tested for bias: {tested} jobs; not testable: {infinite} with a variance not finite, "
+                  f"{skewed} with an error too skewed (skewness > {SKEWNESS_MAX}); "
+                  f"median skewness of the skewed ones "
+                  f"{np.nanmedian(results.loc[results['bias_skewness'] > SKEWNESS_MAX, 'bias_skewness']) if skewed else math.nan:.2f}."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run_id")
+    parser.add_argument("--store", default="results/bssrdf.sqlite")
+    parser.add_argument("--groups", type=int, default=0, help="also time the first N groups together")
+    args = parser.parse_args(argv)
+    print(summary(Store(args.store), args.run_id, args.groups), end="")
+
+
+if __name__ == "__main__":
+    main()
