@@ -140,7 +140,8 @@ def job_changes(old_row, new_row, load) -> list[Change]:
     """The variance, bias and error tests of one job present in both runs.
 
     ``load(row)`` returns the row's `reports.images.JobImages`. The error test needs a
-    reference; the variance test needs ``spp >= 2``.
+    reference; the variance and bias tests need finite variances (``spp >= 2``), the error test only
+    finite means.
     """
     a, b = load(old_row), load(new_row)
     label = job_label(new_row)
@@ -151,15 +152,17 @@ def job_changes(old_row, new_row, load) -> list[Change]:
     if bad_b > bad_a:
         out.append(Change("NaN/Inf", label, "pixels with NaN or Inf (count)", bad_a, bad_b, math.nan,
                           0.0, worse=True, statistical=False))
-    mask = a.mask & b.mask & finite_a & finite_b
-    if int(new_row["spp"]) >= 2:
+    seen = a.mask & b.mask & np.isfinite(a.mean).all(axis=-1) & np.isfinite(b.mean).all(axis=-1)
+    mask = seen & finite_a & finite_b  # one sample per pixel: no variance, so no variance or bias test
+    if int(new_row["spp"]) >= 2 and mask.any():
         o, n, t, p = variance_change(a.var, b.var, mask)
         out.append(Change("variance", label, "paired t on log variance ratio", o, n, t, p, worse=n > o))
-    o, n, z, p = bias_change(a.mean, a.var, b.mean, b.var, mask, a.ref)
-    out.append(Change("bias" if a.ref is not None else "mean", label, "z-test", o, n, z, p,
-                      worse=abs(n) > abs(o) if a.ref is not None else True))
-    if a.ref is not None:
-        o, n, w, p = error_change(a.mean, b.mean, a.ref, mask)
+    if mask.any():
+        o, n, z, p = bias_change(a.mean, a.var, b.mean, b.var, mask, a.ref)
+        out.append(Change("bias" if a.ref is not None else "mean", label, "z-test", o, n, z, p,
+                          worse=abs(n) > abs(o) if a.ref is not None else True))
+    if a.ref is not None and seen.any():
+        o, n, w, p = error_change(a.mean, b.mean, a.ref, seen)
         out.append(Change("error", label, "Wilcoxon signed-rank on relMSE terms", o, n, w, p, worse=n > o))
     return out
 

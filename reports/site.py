@@ -67,10 +67,12 @@ def normalise(results: pd.DataFrame) -> pd.DataFrame:
 
 
 def resolve_baseline(store: Store, run: dict, baseline: str | None) -> str | None:
-    """``previous``: the newest run of the same suite started before ``run`` (None if there is none)."""
+    """``previous``: the newest complete run of the same suite started before ``run`` (None if there is
+    none): a run killed or interrupted half-way is no baseline."""
     if baseline != "previous":
         return baseline
-    earlier = [r for r in store.runs(run["suite"]) if (r["started_at"], r["run_id"]) < (run["started_at"], run["run_id"])]
+    earlier = [r for r in store.runs(run["suite"]) if r["status"] == "complete"
+               and (r["started_at"], r["run_id"]) < (run["started_at"], run["run_id"])]
     return earlier[0]["run_id"] if earlier else None
 
 

@@ -180,26 +180,28 @@ def test_workers_without_the_clients_files_give_the_pools_results(cluster, hidde
 
 
 def _kill_when_busy(cluster: Cluster, store: Path, killed: list, run_ended: threading.Event):
-    """Once a job is committed, SIGKILL a worker that holds a task (its nanny too)."""
+    """As soon as a worker holds a task, SIGKILL it (its nanny too), noting how many jobs were committed.
+
+    Not waiting for a first commit: on a loaded machine the 8 small jobs can all finish between two
+    looks after it (seen once beside a nightly run, load 6)."""
     while not run_ended.is_set():
-        try:
-            with sqlite3.connect(f"{store.as_uri()}?mode=ro", uri=True) as db:
-                committed = db.execute("SELECT COUNT(*) FROM jobs").fetchone()[0]
-        except sqlite3.Error:
-            committed = 0
-        if committed:
-            processing = cluster.client.processing()
-            busy = [(name, len(processing[a])) for name, a in cluster.worker_names().items() if processing.get(a)]
-            if busy:
-                killed.append((*busy[0], committed))
-                cluster.kill(busy[0][0])
-                return
-        time.sleep(0.02)
+        processing = cluster.client.processing()
+        busy = [(name, len(processing[a])) for name, a in cluster.worker_names().items() if processing.get(a)]
+        if busy:
+            try:
+                with sqlite3.connect(f"{store.as_uri()}?mode=ro", uri=True) as db:
+                    committed = db.execute("SELECT COUNT(*) FROM jobs").fetchone()[0]
+            except sqlite3.Error:
+                committed = 0
+            killed.append((*busy[0], committed))
+            cluster.kill(busy[0][0])
+            return
+        time.sleep(0.01)
 
 
 def test_a_worker_killed_mid_run_has_its_tasks_rerun_elsewhere(cluster, hidden, pool_results):
-    """SIGKILL a worker (and its nanny) that holds tasks, after the first job is committed: the
-    scheduler reruns its tasks on the other worker; every job is stored once, as the pool has it."""
+    """SIGKILL a worker (and its nanny) that holds tasks, mid-run: the scheduler reruns its tasks on the
+    other worker; every job is stored once, as the pool has it."""
     cluster.ensure_workers(2)
     store = Store(hidden / "killed" / "s.sqlite")
     killed: list = []

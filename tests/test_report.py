@@ -13,7 +13,7 @@ from PIL import Image
 
 from reports.html.history import history_section
 from reports.images import bias_map
-from reports.site import write_site
+from reports.site import resolve_baseline, write_site
 from suites.store import Store
 from tests.cli import bench
 from bssrdf_api.exr import write_exr
@@ -111,3 +111,16 @@ def test_colour_maps_are_matplotlibs_tables(site):
         bar = np.asarray(Image.open(root / "out" / "static" / f"cbar-{page_name}.png"))
         assert np.array_equal(bar[0], expected) and (bar == bar[:1]).all()
     assert np.reshape(maps["rdbu"], (-1, 3))[-1, 0] > 100 > np.reshape(maps["rdbu"], (-1, 3))[-1, 2]  # positive: red
+
+
+def test_previous_baseline_is_the_newest_complete_run(tmp_path):
+    """`--baseline previous` skips a run killed half-way (still 'running') and an interrupted one: a
+    partial run as the baseline would compare the night with a fraction of its jobs."""
+    store = Store(tmp_path / "s.sqlite")
+    for run_id, status in (("night-a", "complete"), ("night-b", "interrupted"), ("night-c", "running"),
+                           ("night-d", "complete")):
+        store.start_run(run_id, "night", "digest", {})
+        if status != "running":
+            store.set_run_status(run_id, status, ended=True)
+    assert resolve_baseline(store, store.run("night-d"), "previous") == "night-a"
+    assert resolve_baseline(store, store.run("night-a"), "previous") is None
