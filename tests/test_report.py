@@ -124,3 +124,15 @@ def test_previous_baseline_is_the_newest_complete_run(tmp_path):
             store.set_run_status(run_id, status, ended=True)
     assert resolve_baseline(store, store.run("night-d"), "previous") == "night-a"
     assert resolve_baseline(store, store.run("night-a"), "previous") is None
+
+
+def test_a_skewed_job_reads_not_testable_skewed():
+    """A job the skewness guard held back (no verdict, skewness above `SKEWNESS_MAX`) says so and why;
+    one below the level with no verdict is a plain dash, and a verdict is shown as it is."""
+    from metrics.bias import SKEWNESS_MAX
+    from reports.html.templates import environment
+
+    cells = environment().from_string('{% from "macros.html" import verdict %}'
+                                      "{{ verdict(nan, none, high) }}|{{ verdict(nan, none, low) }}|{{ verdict(1.0, 1.0, high) }}")
+    skewed, plain, biased = cells.render(nan=float("nan"), high=5 * SKEWNESS_MAX, low=SKEWNESS_MAX / 2).split("|")
+    assert "not testable: skewed (g = 0.5)" in skewed and plain == "<td>—</td>" and "biased" in biased
