@@ -31,6 +31,7 @@ import OpenEXR
 
 from bssrdf_api.errors import InputError
 from bssrdf_api.files import atomic_write
+from bssrdf_api.results import COV_CHANNELS, M3_CHANNELS
 
 METADATA_KEY = "bssrdf_bench"
 
@@ -86,14 +87,16 @@ def split_channels(channels: dict) -> tuple[np.ndarray | None, np.ndarray | None
 
 def split_covariance(channels: dict) -> np.ndarray | None:
     """The covariance of the mean between channels RG, RB, GB (H, W, 3) float64, or None without it."""
-    names = ("cov.RG", "cov.RB", "cov.GB")
-    return np.stack([channels[n].astype(np.float64) for n in names], axis=-1) \
-        if all(n in channels for n in names) else None
+    return _stacked(channels, COV_CHANNELS)
 
 
 def split_third_moment(channels: dict) -> np.ndarray | None:
     """The third moment channels ``m3.R/G/B`` (H, W, 3) float64, or None without them."""
-    names = ("m3.R", "m3.G", "m3.B")
+    return _stacked(channels, M3_CHANNELS)
+
+
+def _stacked(channels: dict, names) -> np.ndarray | None:
+    """The channels `names` stacked on a last axis, float64, or None unless all are present."""
     return np.stack([channels[n].astype(np.float64) for n in names], axis=-1) \
         if all(n in channels for n in names) else None
 

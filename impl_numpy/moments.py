@@ -101,8 +101,10 @@ class PixelMoments(Moments):
 @njit(cache=True, nogil=True)
 def _accumulate(values, count, pixel, spp, mean, m2, m3, cross, batch_sums, largest):
     """`PixelMoments.add` in one pass, in place: per pixel, the batch's own mean, M2, M3 and cross M2
-    merged as in `Moments.merge`, its samples added to their batches (`bssrdf_api.batches` rule) and
-    their sizes (channel sums) to the pixel's `PER_PIXEL` largest (the smallest kept is replaced)."""
+    merged as in `Moments.merge`, its samples added to their batches and their sizes (channel sums) to
+    the pixel's `PER_PIXEL` largest (the smallest kept is replaced). The batch rule is
+    `bssrdf_api.batches.batch_of`'s, inline: calling it per batch cost 3-5% of the corner's CPU
+    (0.35 against 0.33-0.34 us); tests/test_batches.py holds the two to the same batch means."""
     m, s = values.shape[0], values.shape[1]
     total = count + s
     weight = count * s / total
@@ -127,11 +129,11 @@ def _accumulate(values, count, pixel, spp, mean, m2, m3, cross, batch_sums, larg
             own[c] = acc / s
             delta[c] = own[c] - mean[i, c]
         for p in range(3):
-            a, b = (0, 0, 1)[p], (1, 2, 2)[p]
+            x, y = (0, 0, 1)[p], (1, 2, 2)[p]  # PAIRS
             acc = 0.0
             for k in range(s):
-                acc += (values[i, k, a] - own[a]) * (values[i, k, b] - own[b])
-            cross[i, p] += acc + delta[a] * delta[b] * weight
+                acc += (values[i, k, x] - own[x]) * (values[i, k, y] - own[y])
+            cross[i, p] += acc + delta[x] * delta[y] * weight
         for c in range(3):
             acc2, acc3 = 0.0, 0.0
             for k in range(s):

@@ -35,7 +35,10 @@ def _moments(samples: np.ndarray):
 @pytest.mark.parametrize("spp", [1, 16])
 def test_error_skewness_is_that_of_the_image_mean(spp):
     """Exponential samples (skewness 2) over n pixels: the image mean's skewness is 2 / sqrt(n spp);
-    the estimate's median over 200 images is within 10% of it (its spread: about 5% at 4096 samples)."""
+    the estimate's median over 200 images is within 10% of it. Measured over 40 seeds: the median
+    sits 5.9% low (a ratio estimator's own bias) with a spread of 0.5%, so this fails on no seed
+    (0 of 40). Power: centring each pixel at its own mean instead of the reference (the delta terms
+    dropped) reads 0 at 1 spp; m3 scaled by spp^2 instead of spp^3 reads 16x too high at 16 spp."""
     rng = np.random.default_rng(spp)
     n, mask = 4096 // spp, np.ones(4096 // spp, bool)
     estimates = []

@@ -26,11 +26,10 @@ def _minutes(seconds: float) -> str:
 
 
 def first_groups_span(results: pd.DataFrame, groups: dict[str, str], names: list[str]) -> float:
-    """Wall time from the first start to the last end of the jobs of groups `names`."""
-    jobs = results[results["job_key"].map(lambda k: groups.get(k) in names)]
-    seconds = pd.to_numeric(jobs["seconds"], errors="coerce").fillna(0.0)
-    ends = pd.to_datetime(jobs["finished_at"], utc=True, format="ISO8601")
-    return float((ends.max() - (ends - pd.to_timedelta(seconds, unit="s")).min()).total_seconds())
+    """Wall time from the first start to the last end of the jobs of groups `names` (`group_times`
+    of them taken as one group)."""
+    together = {key: "together" for key, name in groups.items() if name in names}
+    return group_times(results, together).get("together", {}).get("wall_s", math.nan)
 
 
 def summary(store: Store, run_id: str, first: int) -> str:
@@ -44,7 +43,7 @@ def summary(store: Store, run_id: str, first: int) -> str:
              f"{' (dirty)' if run.get('git_dirty') else ''}, status {run['status']}, "
              f"{len(results)} jobs, {int((results['status'] != 'ok').sum())} failed, "
              f"wall time {_minutes(times['wall_s'])}", "", "| group | jobs | wall time | job time |", "|---|---|---|---|"]
-    for name, t in group_times(results, groups).items():
+    for name, t in times["groups"].items():
         lines.append(f"| {name} | {t['jobs']} | {_minutes(t['wall_s'])} | {_minutes(t['job_s'])} |")
     if order and first:
         names = order[:first]
