@@ -1,11 +1,19 @@
 """The Embree scenes one render or point estimate needs, built from a scene and a profile.
 
 - ``object``: the translucent object alone (probe rays: occluders are not surface);
-- ``shadow``: object and occluders (shadow rays);
+- ``shadow``: object and occluders (shadow rays; SPEC §1: V is 0 when an occluder
+  or the object blocks the light), or None when nothing can block a light: no
+  occluder and a convex object (a sphere, a box, a half-space, and their meshes),
+  which a ray leaving its lit side (n . w > 0, the only side `irradiance` casts
+  from) never meets again. Occluders keep the object in the scene: Embree's
+  float32 answer for a ray within an ulp of an occluder's edge depends on the
+  scene around it, and the images stay as they were;
 - ``occluders``: occluders alone (is a primary hit hidden behind one?), or None.
 
-All three share the local origin (the object's centre, or for the half-space
-the centre of the shading points on its plane).
+All share the local origin (the object's centre, or for the half-space the
+centre of the shading points on its plane). The Embree scenes are remembered
+by mesh (`impl_numpy.tessellation` returns the same mesh for the same shape):
+profiles that share a tessellation share them.
 """
 
 from __future__ import annotations
@@ -21,6 +29,8 @@ from reference.lobes import BurleyLobe
 from bssrdf_api.scene import Box, HalfSpace, Sphere
 
 CACHE_SIZE = 4
+CONVEX_OBJECTS = (Sphere, Box, HalfSpace)  # objects a shadow ray from their lit side cannot meet again
+RAY_SCENE_CACHE_SIZE = 8  # meshes whose Embree scenes are kept (a sphere's: tens of MB; a box's: bytes)
 BURLEY_CHORD_WARNING = 1e-4  # chord error / Burley d above which the result carries a warning
 
 
@@ -30,8 +40,12 @@ class EmbreeContext:
     profile: object
     mesh: Mesh
     object: RayScene
-    shadow: RayScene
+    shadow: RayScene | None
     occluders: RayScene | None
+
+    def ray_scenes(self) -> list[RayScene]:
+        """The scenes the probe and shadow rays go to (whose `ray_seconds` a render reports)."""
+        return [self.object] + ([self.shadow] if self.shadow is not None else [])
 
     def describe(self) -> dict:
         """What the tessellation is, for the result's `extra`."""
@@ -66,11 +80,30 @@ def build_context(scene, profile, region_lo, region_hi) -> EmbreeContext:
     """Meshes and Embree scenes for shading points inside the box [region_lo, region_hi]."""
     rm = profile.rm
     mesh = object_mesh(scene.object, float(rm.min()), float(rm.max()), region_lo, region_hi)
-    origin = local_origin(scene.object, region_lo, region_hi)
+    return EmbreeContext(scene, profile, mesh, *_ray_scenes(scene, mesh, local_origin(scene.object, region_lo, region_hi)))
+
+
+def build_ray_scenes(scene, mesh: Mesh, origin: np.ndarray) -> tuple[RayScene, RayScene | None, RayScene | None]:
+    """The object, shadow and occluder scenes of `scene` with its object tessellated as `mesh`."""
     occluders = [rectangle_mesh(o.corners) for o in scene.occluders]
-    return EmbreeContext(scene, profile, mesh, build_ray_scene([mesh], origin),
-                         build_ray_scene([mesh] + occluders, origin),
-                         build_ray_scene(occluders, origin) if occluders else None)
+    if not occluders and isinstance(scene.object, CONVEX_OBJECTS):
+        return build_ray_scene([mesh], origin), None, None
+    return build_ray_scene([mesh], origin), build_ray_scene([mesh] + occluders, origin), \
+        build_ray_scene(occluders, origin) if occluders else None
+
+
+_RAY_SCENES: OrderedDict = OrderedDict()
+
+
+def _ray_scenes(scene, mesh: Mesh, origin: np.ndarray):
+    """`build_ray_scenes`, remembered for the last `RAY_SCENE_CACHE_SIZE` (scene, mesh, origin) keys."""
+    key = (scene.digest, mesh, tuple(origin))
+    if key not in _RAY_SCENES:
+        _RAY_SCENES[key] = build_ray_scenes(scene, mesh, origin)
+        while len(_RAY_SCENES) > RAY_SCENE_CACHE_SIZE:
+            _RAY_SCENES.popitem(last=False)
+    _RAY_SCENES.move_to_end(key)
+    return _RAY_SCENES[key]
 
 
 _CACHE: OrderedDict = OrderedDict()

@@ -3,8 +3,10 @@
     E_c(x) = sum_l E_l,c max(0, n(x) . w_l) V(x, w_l)
 
 `V` comes from Embree's OCCLUDED query against the object and the occluders,
-from x moved off the surface along its outward normal (the lit side). The
-shadow rays' origins and the sum are compiled loops (numba) around that query.
+from x moved off the surface along its outward normal (the lit side); where
+nothing can block a light (no occluder, a convex object: `impl_numpy.context`),
+V = 1 and no ray is cast. The shadow rays' origins and the sum are
+compiled loops (numba) around that query.
 """
 
 from __future__ import annotations
@@ -42,16 +44,22 @@ def _add_light(E, lit, cos, blocked, irradiance):
                 E[lit[m], c] += cos[m] * irradiance[c]
 
 
-def irradiance(scene: RayScene, lights, points: np.ndarray, normals: np.ndarray, pool=None):
-    """E_c at `points` (h, 3) with outward unit `normals` (h, 3): shape (h, 3), and the shadow rays cast."""
+def irradiance(scene: RayScene | None, lights, points: np.ndarray, normals: np.ndarray, pool=None):
+    """E_c at `points` (h, 3) with outward unit `normals` (h, 3): shape (h, 3), and the shadow rays cast;
+    `scene` holds what can block a light (None: nothing)."""
     points, normals = np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64)
     E = np.zeros((len(points), 3))
     cast = 0
+    offset, local = (0.0, np.zeros(3)) if scene is None else (scene.offset, scene.origin)
     for light in lights:
-        lit, cos, origins = _shadow_rays(points, normals, light.direction, scene.offset, scene.origin)
+        lit, cos, origins = _shadow_rays(points, normals, light.direction, offset, local)
         if lit.size == 0:
             continue
-        direction = light.direction[None].astype(np.float32)  # one row: embreex reuses it for every ray
-        _add_light(E, lit, cos, occluded(scene, origins, direction, SHADOW_TFAR, pool), light.irradiance)
-        cast += lit.size
+        if scene is None:
+            blocked = np.zeros(lit.size, dtype=np.bool_)
+        else:
+            direction = light.direction[None].astype(np.float32)  # one row: embreex reuses it for every ray
+            blocked = occluded(scene, origins, direction, SHADOW_TFAR, pool)
+            cast += lit.size
+        _add_light(E, lit, cos, blocked, light.irradiance)
     return E, cast

@@ -112,7 +112,7 @@ def render(scene, profile, strategy, spp, seed, progress=False, threads=None) ->
     batches, largest = np.zeros((h, w, BATCHES, 3)), np.full((h, w, PER_PIXEL), -np.inf)
     tiles_x = -(-w // TILE)
     tiles = [(ty, tx) for ty in range(-(-h // TILE)) for tx in range(tiles_x)]
-    ray_seconds_before = ctx.object.ray_seconds[0] + ctx.shadow.ray_seconds[0]
+    ray_seconds_before = sum(s.ray_seconds[0] for s in ctx.ray_scenes())
 
     def job(tile):
         ty, tx = tile
@@ -139,7 +139,7 @@ def render(scene, profile, strategy, spp, seed, progress=False, threads=None) ->
             bar.update()
     bar.close()
     stats = _merge(parts)
-    ray_seconds = ctx.object.ray_seconds[0] + ctx.shadow.ray_seconds[0] - ray_seconds_before
+    ray_seconds = sum(s.ray_seconds[0] for s in ctx.ray_scenes()) - ray_seconds_before
     extra = dict(ctx.describe(), shadow_rays=stats["shadow_rays"], ray_cpu_seconds=ray_seconds,
                  job_cpu_seconds=sum(p["cpu_seconds"] for p in parts), threads=_workers(threads))
     return RenderResult(mean=mean, var=var, mask=mask, spp=int(spp), seconds=time.perf_counter() - start,

@@ -10,13 +10,21 @@
 - occluder rectangles: two triangles each.
 
 Every mesh is closed (objects) and shares vertices between neighbouring
-triangles, so Embree's watertight test leaves no crack on an edge.
+triangles, so Embree's watertight test leaves no crack on an edge. Every
+object mesh is convex (the geodesic sphere's vertices lie on the sphere and
+its edges all bend outwards: tests/test_embree_tessellation.py).
+
+Sphere and box meshes are remembered by their parameters (the same `Mesh`,
+read-only, for the same sphere and subdivision or the same box): a 300k-triangle
+sphere is built once per process, not once per profile, and a mesh's identity
+keys its Embree scenes (impl_numpy/context.py).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -152,19 +160,38 @@ def sphere_mesh(sphere: Sphere, tolerance: float) -> Mesh:
 
 
 def geodesic_sphere_mesh(sphere: Sphere, n: int) -> Mesh:
-    """The icosahedron split n x n and projected on the sphere (20 n^2 triangles)."""
+    """The icosahedron split n x n and projected on the sphere (20 n^2 triangles); remembered."""
+    return _geodesic_sphere_mesh(tuple(map(float, sphere.center)), float(sphere.radius), int(n))
+
+
+@lru_cache(maxsize=4)
+def _geodesic_sphere_mesh(center: tuple, radius: float, n: int) -> Mesh:
+    sphere = Sphere(np.array(center), radius)
     v, f = unit_geodesic_sphere(n)
-    return _mesh(sphere.center + sphere.radius * v, f, sphere_chord_error(sphere.radius, v, f), inside=sphere.center,
-                 solid=sphere)
+    return _read_only(_mesh(sphere.center + radius * v, f, sphere_chord_error(radius, v, f), inside=sphere.center,
+                            solid=sphere))
 
 
 def box_mesh(lo: np.ndarray, hi: np.ndarray) -> Mesh:
-    """The six faces of the box [lo, hi], two triangles each."""
+    """The six faces of the box [lo, hi], two triangles each; remembered."""
+    return _box_mesh(tuple(map(float, lo)), tuple(map(float, hi)))
+
+
+@lru_cache(maxsize=64)
+def _box_mesh(lo: tuple, hi: tuple) -> Mesh:
+    lo, hi = np.array(lo), np.array(hi)
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     # Corner index = 4 ix + 2 iy + iz; each face as a quad split on a diagonal.
     quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
     faces = [tri for a, b, c, d in quads for tri in ((a, b, c), (a, c, d))]
-    return _mesh(corners, faces, 0.0, inside=0.5 * (lo + hi), solid=Box(np.asarray(lo), np.asarray(hi)))
+    return _read_only(_mesh(corners, faces, 0.0, inside=0.5 * (lo + hi), solid=Box(lo, hi)))
+
+
+def _read_only(mesh: Mesh) -> Mesh:
+    """A remembered mesh is shared: its arrays are frozen."""
+    for a in (mesh.vertices, mesh.faces, mesh.normals):
+        a.setflags(write=False)
+    return mesh
 
 
 def halfspace_box(halfspace: HalfSpace, region_lo: np.ndarray, region_hi: np.ndarray, rm_max: float) -> Mesh:

@@ -19,6 +19,7 @@ import xml.etree.ElementTree as ET
 import matplotlib
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogFormatter
 from markupsafe import Markup
 
 SVG_NS, XLINK_NS = "http://www.w3.org/2000/svg", "http://www.w3.org/1999/xlink"
@@ -48,6 +49,31 @@ def styled(plot):
 def figure(height: float) -> Figure:
     """A white figure `WIDTH` wide and ``height`` inches high."""
     return Figure(figsize=(WIDTH, height), dpi=96, layout="constrained")
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _decade(x: float, _pos=None) -> str:
+    """A log axis' major tick as ``10⁻³``, in plain text: matplotlib's mathtext labels are parsed by
+    pyparsing at every draw, a quarter of a plot's time."""
+    e = math.log10(x) if x > 0 else math.nan
+    if math.isfinite(e) and abs(e - round(e)) < 1e-9:
+        return "10" + str(round(e)).translate(_SUPERSCRIPT)
+    return f"{x:g}"
+
+
+class _MinorLog(LogFormatter):
+    """The minor ticks matplotlib labels (only on an axis spanning few decades), as plain numbers."""
+
+    def __call__(self, x, pos=None):
+        return f"{x:g}" if super().__call__(x, pos) else ""
+
+
+def log_ticks(axis) -> None:
+    """Plain-text labels on a log axis: decades as `_decade`, minor ticks as `_MinorLog`."""
+    axis.set_major_formatter(FuncFormatter(_decade))
+    axis.set_minor_formatter(_MinorLog(labelOnlyBase=False))
 
 
 def _finite_positive(*values) -> bool:
@@ -109,6 +135,8 @@ def loglog_svg(series: list[dict], xlabel: str, ylabel: str) -> Markup:
     """
     fig = figure(3.1)
     ax = fig.add_subplot(xscale="log", yscale="log", xlabel=xlabel, ylabel=ylabel)
+    log_ticks(ax.xaxis)
+    log_ticks(ax.yaxis)
     tips = {}
     for k, s in enumerate(series):
         notes = s.get("notes") or [""] * len(s["x"])
@@ -127,6 +155,7 @@ def bars_svg(labels: list[str], values: list[float], colours: list[str], xlabel:
     whose value is not positive and finite reads ``n/a``."""
     fig = figure(0.6 + 0.22 * max(len(labels), 1))
     ax = fig.add_subplot(xscale="log", xlabel=xlabel)
+    log_ticks(ax.xaxis)
     ok = [_finite_positive(v) for v in values]
     lowest = min((v for v, good in zip(values, ok) if good), default=1.0) / 10  # bars start a decade below
     tips = {}
@@ -151,6 +180,7 @@ def trend_svg(series: list[dict], runs: list[str], ylabel: str) -> Markup:
     `loglog_svg` with ``x`` holding indices into ``runs`` (at most six of which label the axis)."""
     fig = figure(2.3)
     ax = fig.add_subplot(yscale="log", ylabel=ylabel)
+    log_ticks(ax.yaxis)
     tips = {}
     for k, s in enumerate(series):
         pts = [(i, y) for i, y in zip(s["x"], s["y"]) if _finite_positive(y)]

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
 from scipy import stats
 
+from impl_numpy.embree_scene import build_ray_scene
+from impl_numpy.estimator import sample_values
+from impl_numpy.primary import shading_points
+from impl_numpy.probes import shading_frames
 from impl_numpy.render import estimate_point, render
 from bssrdf_api.exr import read_exr
 from reference.profile import parse_profile
@@ -64,6 +69,22 @@ def test_images_do_not_depend_on_the_thread_count():
     a = render(scene, profile, Strategy("mis-uniform", "mis", "uniform-one"), 8, 1, threads=1)
     b = render(scene, profile, Strategy("mis-uniform", "mis", "uniform-one"), 8, 1, threads=3)
     assert np.array_equal(a.mean, b.mean) and np.array_equal(a.var, b.var)
+
+
+def test_skipping_shadow_rays_where_nothing_can_block_a_light_changes_no_value():
+    """No occluder and a convex object (sphere, cube): V = 1 without a shadow ray (impl_numpy/context.py);
+    casting them against the object anyway gives the same sample values, bit for bit. With an
+    occluder (plane) the rays are cast."""
+    for name in ("sphere", "corner"):
+        points, normals, mask, ctx = shading_points(load_scene(name), parse_profile("skin"))
+        with_rays = dataclasses.replace(ctx, shadow=build_ray_scene([ctx.mesh], ctx.object.origin))
+        P, frames = np.repeat(points[mask][::5], 64, axis=0), np.repeat(shading_frames(normals[mask][::5]), 64, axis=0)
+        for strategy in ("mis-uniform/mis/all", "normal/single/reservoir-4", "cycles-2.8"):
+            skipped, cast = (sample_values(c, Strategy.parse(strategy), P, frames, np.random.default_rng(1))
+                             for c in (ctx, with_rays))
+            assert ctx.shadow is None and skipped.shadow_rays == 0 < cast.shadow_rays
+            assert np.array_equal(skipped.values, cast.values), (name, strategy)
+    assert shading_points(load_scene("plane"), parse_profile("skin"))[3].shadow is not None
 
 
 def test_a_scene_far_from_the_origin_gives_the_same_value():

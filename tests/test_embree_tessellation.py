@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from impl_numpy.context import build_context
-from impl_numpy.tessellation import (CHORD_TOLERANCE_RADIUS, CHORD_TOLERANCE_RM, chord_tolerance,
+from impl_numpy.tessellation import (CHORD_TOLERANCE_RADIUS, CHORD_TOLERANCE_RM, box_mesh, chord_tolerance,
                                      geodesic_sphere_mesh, sphere_mesh)
 from tools.tessellation_bias import measure
 from reference.profile import parse_profile
@@ -21,6 +21,31 @@ def _max_gap_sampled(mesh, sphere, samples=200_000, seed=1):
     bary = rng.dirichlet(np.ones(3), size=samples)
     points = np.einsum("ik,ikd->id", bary, mesh.vertices[mesh.faces[face]])
     return float(np.max(sphere.radius - np.linalg.norm(points - sphere.center, axis=1)))
+
+
+def _bend(mesh) -> np.ndarray:
+    """Per edge and side: the height of the far vertex of one face over the plane of the other
+    (every edge is shared by two faces; a mesh bending outwards at every edge is convex)."""
+    f = mesh.faces
+    edges, far = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), np.concatenate([f[:, 2], f[:, 0], f[:, 1]])
+    face, key = np.tile(np.arange(len(f)), 3), np.sort(edges, axis=1)
+    order = np.lexsort((key[:, 1], key[:, 0]))
+    key, face, far = key[order], face[order], far[order]
+    one, other = slice(0, None, 2), slice(1, None, 2)
+    assert np.array_equal(key[one], key[other])  # closed: each edge in exactly two faces
+    v = mesh.vertices
+    return np.concatenate([np.einsum("ij,ij->i", mesh.normals[face[a]], v[far[b]] - v[key[a][:, 0]])
+                           for a, b in ((one, other), (other, one))])
+
+
+def test_object_meshes_are_convex():
+    """What lets a shadow ray skip the object (impl_numpy/context.py): every edge of the geodesic
+    sphere bends outwards (by 1.7e-5 R at the default scene's 297 680 triangles), a box's are flat
+    or bend outwards."""
+    for n in (1, 3, 40, 122):
+        sphere = Sphere(np.array([0.3, -1.0, 2.0]), 2.0)
+        assert _bend(geodesic_sphere_mesh(sphere, n)).max() < -1e-6 * sphere.radius, n
+    assert _bend(box_mesh(np.array([-1.0, -2.0, 0.0]), np.array([1.0, 0.5, 3.0]))).max() <= 1e-15
 
 
 def test_sphere_chord_error_is_bounded_by_the_radius_and_the_smallest_lobe():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from tests.cli import bench
@@ -64,3 +65,14 @@ def test_a_damaged_cached_reference_is_rendered_again(tmp_path):
         cached.write_bytes(b"truncated")
     done = bench("run", tmp_path / "tiny.toml", "--store", store, "--workers", "1", "--json")
     assert done.returncode == 0, done.stderr
+
+
+def test_run_no_report_writes_the_results_and_no_report(tmp_path):
+    """`make nightly` writes its report itself: `run --no-report` stores every job and writes none."""
+    suite = tmp_path / "tiny.toml"
+    suite.write_text(SUITE)
+    store = tmp_path / "store" / "bssrdf.sqlite"
+    done = bench("run", suite, "--store", store, "--workers", "1", "--no-report", "--json")
+    result = json.loads(done.stdout)
+    assert done.returncode == 0 and result["report"] is None and result["jobs"] == 1
+    assert not (store.parent / "reports").exists() and (store.parent / "images").is_dir()

@@ -20,6 +20,8 @@ def add_arguments(parser):
     where.add_argument("--scheduler", metavar="ADDR", help="run on the Dask scheduler at ADDR (tcp://host:8786)")
     where.add_argument("--dask-local", metavar="N", type=int, help="run on a new Dask LocalCluster of N workers")
     where.add_argument("--workers", metavar="N", type=int, help="local process pool size (default: every core)")
+    parser.add_argument("--no-report", action="store_true",
+                        help="do not write the run's report (`make nightly` writes its own, against the previous run)")
     parser.add_argument("--json", action="store_true",
                         help='print one JSON object {"run_id", "jobs", "failed", "store", "report"} at the end')
 
@@ -82,7 +84,7 @@ def run(args) -> int:
         summary = run_suite(suite, store, pool, resume=args.resume)
     finally:
         pool.close()
-    report = _report(store.path, summary.run_id)
+    report = None if args.no_report else _report(store.path, summary.run_id)
     if args.json:
         print(json.dumps({"run_id": summary.run_id, "jobs": summary.jobs, "failed": summary.failed,
                           "store": str(store.path), "report": report}))
@@ -90,7 +92,7 @@ def run(args) -> int:
         if report is None:
             print(summary_table(store.results(summary.run_id)))
         print(f"{summary.jobs} jobs, {summary.failed} failed; results in {store.path}"
-              + (f", report {report}" if report else " (no report, see above)"))
+              + (f", report {report}" if report else "" if args.no_report else " (no report, see above)"))
         print(summary.run_id)
     store.close()
     return 1 if summary.failed else 0
