@@ -1,6 +1,6 @@
 """OpenEXR files for images: float32 channels plus string metadata, written atomically.
 
-The layout of an image result (API 1.2), every channel H x W float32:
+The layout of an image result (API 1.3), every channel H x W float32:
 
 - ``R G B``: the per-pixel mean; ``var.R var.G var.B``: its variance (sample
   variance / spp); ``mask``: 1 where the camera sees the object;
@@ -11,14 +11,19 @@ The layout of an image result (API 1.2), every channel H x W float32:
   the scale of the mean's third cumulant): the bias test's skewness guard;
 - ``batch.<b>.R/G/B`` for ``b = 0 .. BATCHES-1`` (optional): the mean of the
   pixel's samples that fall in batch ``b`` (rule and counts: bssrdf_api.batches),
-  0 where the batch holds none of them. The bias test's replicas.
+  0 where the batch holds none of them. The bias test's replicas;
+- ``flip`` (optional, API 1.3): not part of a `RenderResult`; the runner (and
+  ``score --store``) adds it to a stored image compared with a reference: the
+  HDR-FLIP map against that reference (metrics/flip.py), whose masked mean is
+  the job's ``flip`` metric, 0 outside the mask. The report shows it rather
+  than computing it again (`split_flip`).
 
 The header key ``bssrdf_bench`` holds JSON metadata: the job's identity and,
 optionally, ``tail`` (the image's largest samples, descending: bssrdf_api.tail),
 ``max_sample_ratio`` (the largest sample over its pixel's mean) and
 ``min_denominator`` (the smallest axis-MIS denominator reached).
-`split_channels`, `split_covariance`, `split_third_moment`, `split_batches` and `split_tail`
-read them back; an image without them still reads (they give None).
+`split_channels`, `split_covariance`, `split_third_moment`, `split_batches`, `split_flip` and
+`split_tail` read them back; an image without them still reads (they give None).
 """
 
 from __future__ import annotations
@@ -99,6 +104,11 @@ def _stacked(channels: dict, names) -> np.ndarray | None:
     """The channels `names` stacked on a last axis, float64, or None unless all are present."""
     return np.stack([channels[n].astype(np.float64) for n in names], axis=-1) \
         if all(n in channels for n in names) else None
+
+
+def split_flip(channels: dict) -> np.ndarray | None:
+    """The HDR-FLIP map ``flip`` (H, W) float64 a stored image may carry, or None without it."""
+    return channels["flip"].astype(np.float64) if "flip" in channels else None
 
 
 def split_batches(channels: dict) -> np.ndarray | None:

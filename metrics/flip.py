@@ -42,5 +42,9 @@ def flip_map(mean: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> np.ndarray 
 
 def flip(mean: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> float:
     """Mean HDR-FLIP over the masked pixels (NaN without masked pixels or with a black reference)."""
-    error = flip_map(mean, ref, mask)
+    return map_mean(flip_map(mean, ref, mask), mask)
+
+
+def map_mean(error: np.ndarray | None, mask: np.ndarray) -> float:
+    """The metric of a `flip_map`: its mean over the masked pixels (NaN for None)."""
     return math.nan if error is None else float(error[np.asarray(mask, dtype=bool)].mean())

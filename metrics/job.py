@@ -6,7 +6,9 @@ per-pixel variance of the mean ``var`` (H, W, 3), a reference image ``ref``
 statistics are taken over the masked pixel-channels. `job_metrics` gathers
 them under the metric names of docs/ARCHITECTURE.md as a short composition:
 `bias_metrics` (metrics/bias.py), `variance_metrics` (metrics/variance_verdict.py) and
-the image comparisons. docs/statistics.md states every test's rates.
+the image comparisons; `job_metrics_and_maps` also hands back the per-pixel maps the
+report shows (the HDR-FLIP map), for the store to keep beside the image.
+docs/statistics.md states every test's rates.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 from skimage.metrics import structural_similarity
 
 from metrics import bias, variance_verdict
-from metrics.flip import flip
+from metrics.flip import flip_map, map_mean
 from metrics.timing import TIMING_NAMES, timing
 from metrics.uniformity import UNIFORMITY_NAMES, uniformity
 
@@ -200,7 +202,14 @@ def nonfinite_counts(mean: np.ndarray, var: np.ndarray, spp: int) -> tuple[int, 
 
 def job_metrics(result, reference_mean: np.ndarray | None, mask: np.ndarray,
                 reference_var: np.ndarray | None = None) -> dict[str, float]:
-    """Every metric of one job, keyed by the names of docs/ARCHITECTURE.md.
+    """Every metric of one job, keyed by the names of docs/ARCHITECTURE.md (`job_metrics_and_maps`'s
+    first part; its parameters and returns)."""
+    return job_metrics_and_maps(result, reference_mean, mask, reference_var)[0]
+
+
+def job_metrics_and_maps(result, reference_mean: np.ndarray | None, mask: np.ndarray,
+                         reference_var: np.ndarray | None = None) -> tuple[dict[str, float], dict[str, np.ndarray]]:
+    """Every metric of one job, keyed by the names of docs/ARCHITECTURE.md, and its comparison maps.
 
     Parameters
     ----------
@@ -220,6 +229,9 @@ def job_metrics(result, reference_mean: np.ndarray | None, mask: np.ndarray,
     dict[str, float]
         One float per name in `METRIC_NAMES`; ``bias_detected`` is 0.0 or 1.0
         (NaN where the test is undefined or the variance is not finite).
+    dict[str, ndarray]
+        ``flip``: the HDR-FLIP map (H, W) whose masked mean is the ``flip`` metric, 0 outside the
+        mask (the EXR channel ``flip``, bssrdf_api.exr); empty without a reference or with a black one.
     """
     v = variance_mean(result.var, mask)
     nan_count, inf_count = nonfinite_counts(result.mean, result.var, result.spp)
@@ -229,8 +241,12 @@ def job_metrics(result, reference_mean: np.ndarray | None, mask: np.ndarray,
                nan_count=float(nan_count), inf_count=float(inf_count))
     out.update(variance_metrics(result, mask))
     out.update(uniformity(result.mean, result.var, mask, result.spp), **timing(result))
+    maps = {}
     if reference_mean is not None:
         out.update(bias_metrics(result, reference_mean, mask, reference_var, out["variance_finite"]))
+        error = flip_map(result.mean, reference_mean, mask)
         out.update(rmse=rmse(result.mean, reference_mean, mask), relmse=relmse(result.mean, reference_mean, mask),
-                   ssim=ssim(result.mean, reference_mean, mask), flip=flip(result.mean, reference_mean, mask))
-    return out
+                   ssim=ssim(result.mean, reference_mean, mask), flip=map_mean(error, mask))
+        if error is not None:
+            maps["flip"] = np.where(np.asarray(mask, dtype=bool), error, 0.0)
+    return out, maps

@@ -18,7 +18,7 @@ from matplotlib import colormaps
 from PIL import Image
 from scipy import stats
 
-from bssrdf_api.exr import read_exr, split_channels
+from bssrdf_api.exr import read_exr, split_channels, split_flip
 from metrics.job import RELMSE_EPSILON, t_testable
 from metrics.sidak import sidak_level
 
@@ -126,6 +126,7 @@ class JobImages:
     mask: np.ndarray
     ref: np.ndarray | None = None
     var_ref: np.ndarray | None = None  # a Monte Carlo ground truth's variance; None for an exact image
+    flip: np.ndarray | None = None  # the stored HDR-FLIP map against `ref` (bssrdf_api.exr), if the image has one
 
 
 def load_job_images(store_dir, image_path, exact_path=None) -> JobImages:
@@ -134,14 +135,16 @@ def load_job_images(store_dir, image_path, exact_path=None) -> JobImages:
     Paths are relative to ``store_dir``. The mask is the render's mask and, with a
     reference, the reference's mask too.
     """
-    mean, var, mask = split_channels(read_exr(Path(store_dir) / image_path)[0])
+    channels = read_exr(Path(store_dir) / image_path)[0]
+    mean, var, mask = split_channels(channels)
     mask = np.ones(mean.shape[:2], bool) if mask is None else mask
     ref = var_ref = None
     if exact_path:
         ref, var_ref, ref_mask = split_channels(read_exr(Path(store_dir) / exact_path)[0])
         if ref_mask is not None:
             mask = mask & ref_mask
-    return JobImages(mean=mean, var=var, mask=mask, ref=ref, var_ref=var_ref)
+    return JobImages(mean=mean, var=var, mask=mask, ref=ref, var_ref=var_ref,
+                     flip=split_flip(channels) if ref is not None else None)
 
 
 def row_images(store_dir, row) -> JobImages:

@@ -29,7 +29,7 @@ from bssrdf_api.contract import render_checked
 from bssrdf_api.exr import split_channels
 from reference.profile import parse_profile
 from reference.strategy import Strategy
-from metrics.job import job_metrics
+from metrics.job import job_metrics_and_maps
 from suites.jobs import Job, Reference
 from suites.versions import code_versions
 from bssrdf_api.scene import load_scene
@@ -174,7 +174,8 @@ def run_job(job: Job, inputs: dict[str, str], reference: dict[str, np.ndarray] |
     dict
         ``status`` ('ok' | 'failed'), ``error``, ``seconds``, ``probe_rays``, ``warnings``,
         ``metrics``, ``finished_at``, `computed_by`, and when ok ``channels`` (every channel of
-        `RenderResult.channels`, `stored`) and ``metadata`` (for the EXR header).
+        `RenderResult.channels` and the comparison maps of `job_metrics_and_maps`, `stored`) and
+        ``metadata`` (for the EXR header).
     """
     start = time.perf_counter()
     try:
@@ -190,10 +191,10 @@ def run_job(job: Job, inputs: dict[str, str], reference: dict[str, np.ndarray] |
             if ref_mean.shape != result.mean.shape:
                 raise ValueError(f"reference is {ref_mean.shape}, image is {result.mean.shape}")
             mask = mask & ref_mask
-        metrics = job_metrics(result, ref_mean, mask, ref_var)
+        metrics, maps = job_metrics_and_maps(result, ref_mean, mask, ref_var)
         return {"status": "ok", "error": None, "seconds": float(result.seconds), "probe_rays": int(result.probe_rays),
                 "warnings": list(result.warnings), "metrics": metrics, "finished_at": _now(),
-                "channels": stored(result.channels()), "metadata": meta, **computed_by()}
+                "channels": stored({**result.channels(), **maps}), "metadata": meta, **computed_by()}
     except Exception as exc:  # noqa: BLE001 - a failing job is recorded, the others go on
         return {**failed_outcome(describe_error(exc), time.perf_counter() - start), **computed_by()}
 

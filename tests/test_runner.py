@@ -14,15 +14,18 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from bssrdf_bench.cli import main
+from metrics.flip import flip_map
 from metrics.job import METRIC_NAMES
 from suites.executors import DaskPool, LocalPool
 from suites.jobs import _code_version
 from suites.runner import cache_references, run_suite
 from suites.store import Store
 from suites.suite import load_suite, parse_suite
+from reports.images import row_images
 from tests.procs import alive, cpu_seconds, parent_of
 
 REPO = Path(__file__).resolve().parents[1]
@@ -153,6 +156,17 @@ def test_cache_references_computes_each_missing_reference_once_and_runs_no_job(t
     assert (first, again, len(cached)) == (2, 0, 2) and store.runs() == []
     summary = run_suite(suite, store, LocalPool(1), progress=False)
     assert sorted(set(store.results(summary.run_id)["exact_path"])) == cached
+
+
+def test_each_stored_image_carries_the_flip_map_of_its_metric(tmp_path):
+    """The runner stores the HDR-FLIP map it took the job's ``flip`` from (EXR channel ``flip``), the
+    map the report would compute from the stored image and reference, bit for bit."""
+    store = Store(tmp_path / "s.sqlite")
+    results = store.results(run_suite(parse_suite(TINY), store, LocalPool(1), progress=False).run_id)
+    for _, row in results.iterrows():
+        im = row_images(store.root, row)
+        assert im.flip is not None and np.array_equal(im.flip, np.where(im.mask, flip_map(im.mean, im.ref, im.mask), 0))
+        assert abs(im.flip[im.mask].mean() - row["flip"]) <= 1e-6 * row["flip"]
 
 
 def _spawned_workers(parent: int) -> list[int]:

@@ -19,6 +19,7 @@ import OpenEXR
 import pytest
 
 from metrics.flip import flip, flip_map
+from reports.images import row_images
 from suites.store import Store
 from tests.cli import bench
 from tests.scenes import builtin_at_resolution
@@ -98,6 +99,8 @@ def test_store_records_a_run_of_its_own_that_report_shows(images, tmp_path):
     job = Store(store, create=False).results(out["run_id"]).iloc[0]
     assert (job["impl"], job["strategy"], job["status"], job["spp"]) == ("my-renderer", "external", "ok", SPP)
     assert job["bias_detected"] == 0
+    im = row_images(store.parent, job)  # the outside image's FLIP map is kept, as a job's is
+    assert im.flip is not None and abs(im.flip[im.mask].mean() - job["flip"]) <= 1e-6 * job["flip"]
     done = bench("report", out["run_id"], "--store", store, "--out", tmp_path / "site")
     assert done.returncode == 0, done.stderr
     assert "my-renderer" in (tmp_path / "site" / "index.html").read_text()

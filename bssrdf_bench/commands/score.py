@@ -29,7 +29,7 @@ from bssrdf_api.scene import load_scene
 from bssrdf_bench.options import add_scene_profile
 from reference.profile import parse_profile
 from reference.render import primary_hits
-from metrics.job import job_metrics
+from metrics.job import job_metrics_and_maps
 
 HELP = "score an outside OpenEXR image of a scene's camera view against the exact value or a ground truth"
 EXR_MAGIC = b"\x76\x2f\x31\x01"
@@ -158,8 +158,8 @@ def score(args) -> dict:
                           spp=(spp or UNKNOWN_SPP) if has_var else 1, seconds=math.nan, probe_rays=0,
                           batches=None if batches is None else np.where(seen[..., None], batches, 0.0),
                           m3=None if m3 is None else np.where(seen, m3, 0.0))
-    metrics = job_metrics(result, ref_mean, mask, ref_var)
-    return {"metrics": metrics, "notes": notes, "spp": spp, "pixels": int(mask.sum()), "result": result,
+    metrics, maps = job_metrics_and_maps(result, ref_mean, mask, ref_var)
+    return {"metrics": metrics, "maps": maps, "notes": notes, "spp": spp, "pixels": int(mask.sum()), "result": result,
             "reference": ref, "reference_file": ref_file}
 
 
@@ -189,7 +189,7 @@ def store_job(args, scored: dict) -> tuple[str, str]:
     if not readable_exr(root / exact_rel):
         write_exr(root / exact_rel, *scored["reference_file"])
     image_rel = image_path(run_id, SimpleNamespace(key=key))
-    write_exr(root / image_rel, scored["result"].channels(),
+    write_exr(root / image_rel, {**scored["result"].channels(), **scored["maps"]},
               {"job_key": key, "impl": args.label, "source": str(args.image), "source_sha256": source_sha})
     row = {"job_key": key, "scene": args.scene, "profile": args.profile if ref.kind == "exact" else None,
            "medium": args.medium, "impl": args.label, "strategy": "external",

@@ -41,13 +41,12 @@ def groups(results) -> list[tuple[tuple[str, str, str], object]]:
 
 
 def select_rows(jobs) -> list:
-    """One job per (impl, strategy): the ok job with most spp (lowest seed on ties), else a failed one."""
-    out = []
-    for _, g in jobs.groupby(["impl", "strategy"], sort=True, dropna=False):
-        ok = g[g["status"] == "ok"]
-        pick = (ok if len(ok) else g).sort_values(["spp", "seed"], ascending=[False, True])
-        out.append(pick.iloc[0])
-    return out
+    """One job per (impl, strategy), in their order: the ok job with most spp (lowest seed on ties), else
+    the failed one with most spp. One sort of the whole table (a sort per pair cost seconds per report)."""
+    order = jobs.assign(_failed=jobs["status"] != "ok").sort_values(
+        ["impl", "strategy", "_failed", "spp", "seed"], ascending=[True, True, True, False, True], kind="stable")
+    first = order.drop_duplicates(["impl", "strategy"])
+    return [jobs.loc[label] for label in first.index]
 
 
 def _nice_up(x: float) -> float:
@@ -116,7 +115,7 @@ def grid_data(labels: list[str], images: list, spps: list[int], alpha: float) ->
             item.update(ref=refs[ref_bytes], err=encode_array(np.where(im.mask, err, 0.0), np.float16),
                         sig=encode_array(bm.sign, np.int8), sigCount=int(np.count_nonzero(bm.sign)),
                         alphaPixel=bm.alpha_pixel, pixels=int(im.mask.sum()), untested=bm.untested)
-            fmap = flip_map(im.mean, im.ref, im.mask)  # metrics/flip.py; None for a black reference
+            fmap = im.flip if im.flip is not None else flip_map(im.mean, im.ref, im.mask)  # None: a black reference
             item.update(flip=encode_array(np.where(im.mask, 0.0 if fmap is None else fmap, 0.0), np.float16))
             errors.append(np.abs(err[im.mask]))
     v = np.concatenate(variances) if variances else np.array([])

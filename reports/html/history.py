@@ -21,17 +21,19 @@ def _geomean(values) -> float:
     return float(np.exp(np.mean(np.log(v)))) if v else math.nan
 
 
-def trend_series(history: list[tuple[dict, object]], metric: str) -> list[dict]:
-    """Per (impl, strategy), the geometric mean over scenes of ``metric`` in each run."""
+def run_rows(history: list[tuple[dict, object]]) -> list[list]:
+    """Per run, the ok rows its grids show (`select_rows` of each grid), chosen once for every trend."""
+    return [[r for _, jobs in groups(results) for r in select_rows(jobs) if r["status"] == "ok"]
+            if len(results) else [] for _, results in history]
+
+
+def trend_series(rows: list[list], metric: str) -> list[dict]:
+    """Per (impl, strategy), the geometric mean over scenes of ``metric`` in each run (`run_rows`)."""
     per = {}
-    for i, (_, results) in enumerate(history):
-        if not len(results):
-            continue
+    for i, run in enumerate(rows):
         vals = {}
-        for _, jobs in groups(results):
-            for r in select_rows(jobs):
-                if r["status"] == "ok":
-                    vals.setdefault(f"{r['impl']} · {r['strategy']}", []).append(value(r, metric))
+        for r in run:
+            vals.setdefault(f"{r['impl']} · {r['strategy']}", []).append(value(r, metric))
         for label, v in vals.items():
             per.setdefault(label, ([], []))
             per[label][0].append(i)
@@ -42,12 +44,13 @@ def trend_series(history: list[tuple[dict, object]], metric: str) -> list[dict]:
 def history_section(history: list[tuple[dict, object]], subjects: dict) -> Markup:
     """Trend plots over the runs and a table of them; ``subjects`` maps a commit to its git subject line."""
     names = [str(run.get("started_at") or run["run_id"]) for run, _ in history]
+    rows = run_rows(history)
     plots = []
     for metric, label in TRENDS:
-        series = trend_series(history, metric)
+        series = trend_series(rows, metric)
         if any(s["x"] for s in series):
             plots.append((label, trend_svg(series, names, label)))
     runs = [(run, int((results["status"] != "ok").sum()) if len(results) else 0, len(results))
             for run, results in reversed(history)]
-    return render("history.html", plots=plots, legend=trend_series(history, TRENDS[0][0]), runs=runs,
+    return render("history.html", plots=plots, legend=trend_series(rows, TRENDS[0][0]), runs=runs,
                   subjects=subjects)
