@@ -29,12 +29,17 @@ bench: $(STAMP)
 # sessions before (docs/report.md); the rates of that judgment are measured by `make bench`, not here.
 NIGHTLY_BENCH := --benchmark-only --benchmark-autosave --benchmark-save-data \
 	--benchmark-timer=tests.benchmarks.cpu_time.cpu_seconds --deselect tests/benchmarks/test_perf_rates.py
-# NIGHTLY / NIGHTLY_NAME: another suite file and its name, timed as the nightly is (docs/measured/README.md).
-NIGHTLY      ?= nightly
-NIGHTLY_NAME ?= nightly
+# NIGHTLY_SUITE / NIGHTLY_NAME: another suite file and its name, run as the nightly is (docs/measured/nightly-934.sh).
+NIGHTLY_SUITE ?= nightly
+NIGHTLY_NAME  ?= nightly
+ifneq ($(NIGHTLY_SUITE),nightly)
+ifeq ($(NIGHTLY_NAME),nightly)
+$(error NIGHTLY_SUITE=$(NIGHTLY_SUITE) needs NIGHTLY_NAME=<its suite name>: the report compares runs of one suite)
+endif
+endif
 nightly: $(STAMP)
 	status=0; \
-	$(BENCH) run $(NIGHTLY) --store $(STORE) --no-report || status=1; \
+	$(BENCH) run $(NIGHTLY_SUITE) --store $(STORE) --no-report || status=1; \
 	$(PY) -m pytest -q tests/benchmarks $(NIGHTLY_BENCH) || status=1; \
 	$(BENCH) report latest --suite $(NIGHTLY_NAME) --baseline previous --store $(STORE) \
 		--out results/report-$(NIGHTLY_NAME) --fail-on-regression || status=1; \

@@ -231,7 +231,7 @@ def job_metrics_and_maps(result, reference_mean: np.ndarray | None, mask: np.nda
         (NaN where the test is undefined or the variance is not finite).
     dict[str, ndarray]
         ``flip``: the HDR-FLIP map (H, W) whose masked mean is the ``flip`` metric, 0 outside the
-        mask (the EXR channel ``flip``, bssrdf_api.exr); empty without a reference or with a black one.
+        mask (the EXR channel ``flip``, bssrdf_api.exr); empty without a reference, with a black one or an empty mask.
     """
     v = variance_mean(result.var, mask)
     nan_count, inf_count = nonfinite_counts(result.mean, result.var, result.spp)

@@ -142,18 +142,6 @@ def run_suite(suite: Suite, store: Store, pool, resume: str | None = None, progr
     return RunSummary(run_id, run["jobs"], run["failed"], store.path)
 
 
-def cache_references(suite: Suite, store: Store, pool) -> int:
-    """Compute and cache every reference image of ``suite``'s jobs that the cache beside ``store`` lacks,
-    running no job (a benchmark's warm cache); returns how many were computed. The pool stays open."""
-    tasks = _Tasks(pool)
-    _reference_images(list(suite.jobs), store.root, pool, tasks)
-    computed = 0
-    for image, outcome in tasks.completed():
-        _reference_done(image, outcome, store.root, tasks, recorder=None)  # no job waits on it
-        computed += 1
-    return computed
-
-
 def file_sha256(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 

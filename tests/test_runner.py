@@ -22,7 +22,7 @@ from metrics.flip import flip_map
 from metrics.job import METRIC_NAMES
 from suites.executors import DaskPool, LocalPool
 from suites.jobs import _code_version
-from suites.runner import cache_references, run_suite
+from suites.runner import run_suite
 from suites.store import Store
 from suites.suite import load_suite, parse_suite
 from reports.images import row_images
@@ -142,20 +142,6 @@ def test_a_failing_job_is_recorded_and_the_others_go_on(tmp_path):
     assert summary.failed == 2 and set(failed["scene"]) == {"gone.toml"}
     assert failed["error"].str.contains("gone.toml").all()
     assert (df.loc[df["scene"] == "plane", "status"] == "ok").all()
-
-
-def test_cache_references_computes_each_missing_reference_once_and_runs_no_job(tmp_path):
-    """The benchmark's warm cache: every reference the jobs need is cached, none twice, no job is
-    recorded, and a run then reads the cached files."""
-    suite, store, pool = parse_suite(TINY), Store(tmp_path / "s.sqlite"), LocalPool(1)
-    try:
-        first, again = cache_references(suite, store, pool), cache_references(suite, store, pool)
-    finally:
-        pool.close()
-    cached = sorted(p.relative_to(tmp_path).as_posix() for p in (tmp_path / "cache").rglob("*.exr"))
-    assert (first, again, len(cached)) == (2, 0, 2) and store.runs() == []
-    summary = run_suite(suite, store, LocalPool(1), progress=False)
-    assert sorted(set(store.results(summary.run_id)["exact_path"])) == cached
 
 
 def test_each_stored_image_carries_the_flip_map_of_its_metric(tmp_path):

@@ -13,13 +13,13 @@ cd "$(dirname "$0")/../.."
 commit=$(git rev-parse --short HEAD)
 log=docs/measured/nightly-934-$commit.log
 {
-    echo "# make nightly NIGHTLY=docs/measured/nightly-934.toml NIGHTLY_NAME=nightly-934"
+    echo "# make nightly NIGHTLY_SUITE=docs/measured/nightly-934.toml NIGHTLY_NAME=nightly-934"
     echo "commit: $commit$(git diff --quiet HEAD || echo ' (dirty)')"
     echo "started: $(date -u +%FT%TZ), load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 } > "$log"
 t0=$SECONDS
 set +e
-make nightly NIGHTLY=docs/measured/nightly-934.toml NIGHTLY_NAME=nightly-934 2>&1 \
+make nightly NIGHTLY_SUITE=docs/measured/nightly-934.toml NIGHTLY_NAME=nightly-934 2>&1 \
     | while IFS= read -r line; do printf '[%5d s] %s\n' $((SECONDS - t0)) "$line"; done >> "$log"
 status=${PIPESTATUS[0]}
 set -e

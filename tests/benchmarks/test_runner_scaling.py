@@ -1,10 +1,11 @@
 """Scaling of the smoke suite from 1 to 2 local workers (issue 5: target >= 1.7x).
 
-The reference images are computed once beforehand (`cache_references`: a warm
-cache, as on every run but the first), so the rounds time the jobs, the pool
-start and the store writes. Every job gets one ray-engine thread in both runs, so that the ratio is
+The reference images are computed once beforehand (a warm cache, as on every
+run but the first), so the rounds time the jobs, the pool start and the store
+writes. Every job gets one ray-engine thread in both runs, so that the ratio is
 the runner's scaling, not the embree thread pool's. The 2-worker run is the
-benchmark; the 1-worker time and the speed-up go to ``extra_info``.
+benchmark; the 1-worker time and the speed-up, both in wall time whatever the
+benchmark's timer (`make nightly` times benchmarks in CPU seconds), go to ``extra_info``.
 Timing only: skipped under ``--benchmark-disable``.
 """
 
@@ -14,7 +15,7 @@ import time
 import pytest
 
 from suites.executors import LocalPool
-from suites.runner import cache_references, run_suite
+from suites.runner import run_suite
 from suites.store import Store
 from suites.suite import load_suite
 
@@ -28,14 +29,13 @@ def test_smoke_suite_scaling_1_to_2_workers(benchmark, tmp_path):
     def run(workers):
         return run_suite(suite, Store(next(stores)), LocalPool(workers, threads=1), progress=False)
 
-    warm = LocalPool(2, threads=1)
-    cache_references(suite, Store(tmp_path / "cache.sqlite"), warm)  # the cache beside the stores
-    warm.close()
+    run(2)  # fills the reference cache beside the stores
     start = time.perf_counter()
     one = run(1)
     seconds_1 = time.perf_counter() - start
+    start = time.perf_counter()  # wall time both: the nightly's benchmark timer counts CPU seconds
     two = benchmark.pedantic(run, args=(2,), rounds=1, iterations=1)
-    seconds_2 = benchmark.stats.stats.mean
+    seconds_2 = time.perf_counter() - start
     benchmark.extra_info.update(jobs=one.jobs, seconds_1_worker=seconds_1, seconds_2_workers=seconds_2,
                                 speedup=seconds_1 / seconds_2)
     assert one.failed == two.failed == 0
