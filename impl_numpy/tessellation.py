@@ -170,7 +170,6 @@ def _unit_chord_error(n: int) -> float:
     return sphere_chord_error(1.0, *unit_geodesic_sphere(n))
 
 
-
 def geodesic_sphere_mesh(sphere: Sphere, n: int) -> Mesh:
     """The icosahedron split n x n and projected on the sphere (20 n^2 triangles); remembered."""
     return _geodesic_sphere_mesh(tuple(map(float, sphere.center)), float(sphere.radius), int(n))
@@ -180,7 +179,7 @@ def geodesic_sphere_mesh(sphere: Sphere, n: int) -> Mesh:
 def _geodesic_sphere_mesh(center: tuple, radius: float, n: int) -> Mesh:
     sphere = Sphere(np.array(center), radius)
     v, f = unit_geodesic_sphere(n)
-    return _read_only(_mesh(sphere.center + radius * v, f, sphere_chord_error(radius, v, f), inside=sphere.center,
+    return _read_only(_mesh(sphere.center + radius * v, f, radius * _unit_chord_error(n), inside=sphere.center,
                             solid=sphere))
 
 

@@ -70,7 +70,7 @@ class _MinorLog(LogFormatter):
         return f"{x:g}" if super().__call__(x, pos) else ""
 
 
-def log_ticks(axis) -> None:
+def _log_ticks(axis) -> None:
     """Plain-text labels on a log axis: decades as `_decade`, minor ticks as `_MinorLog`."""
     axis.set_major_formatter(FuncFormatter(_decade))
     axis.set_minor_formatter(_MinorLog(labelOnlyBase=False))
@@ -135,8 +135,8 @@ def loglog_svg(series: list[dict], xlabel: str, ylabel: str) -> Markup:
     """
     fig = figure(3.1)
     ax = fig.add_subplot(xscale="log", yscale="log", xlabel=xlabel, ylabel=ylabel)
-    log_ticks(ax.xaxis)
-    log_ticks(ax.yaxis)
+    _log_ticks(ax.xaxis)
+    _log_ticks(ax.yaxis)
     tips = {}
     for k, s in enumerate(series):
         notes = s.get("notes") or [""] * len(s["x"])
@@ -155,7 +155,7 @@ def bars_svg(labels: list[str], values: list[float], colours: list[str], xlabel:
     whose value is not positive and finite reads ``n/a``."""
     fig = figure(0.6 + 0.22 * max(len(labels), 1))
     ax = fig.add_subplot(xscale="log", xlabel=xlabel)
-    log_ticks(ax.xaxis)
+    _log_ticks(ax.xaxis)
     ok = [_finite_positive(v) for v in values]
     lowest = min((v for v, good in zip(values, ok) if good), default=1.0) / 10  # bars start a decade below
     tips = {}
@@ -180,7 +180,7 @@ def trend_svg(series: list[dict], runs: list[str], ylabel: str) -> Markup:
     `loglog_svg` with ``x`` holding indices into ``runs`` (at most six of which label the axis)."""
     fig = figure(2.3)
     ax = fig.add_subplot(yscale="log", ylabel=ylabel)
-    log_ticks(ax.yaxis)
+    _log_ticks(ax.yaxis)
     tips = {}
     for k, s in enumerate(series):
         pts = [(i, y) for i, y in zip(s["x"], s["y"]) if _finite_positive(y)]
