@@ -12,3 +12,6 @@ class InputError(ValueError):
         self.field = field
         self.problem = problem
         super().__init__(f"{field}: {problem}")
+
+    def __reduce__(self):  # pickles with its field (a report section built in another process)
+        return type(self), (self.field, self.problem)

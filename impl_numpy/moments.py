@@ -99,6 +99,16 @@ class PixelMoments(Moments):
 
 
 @njit(cache=True, nogil=True)
+def _smallest(kept):
+    """Index of the first smallest entry of `kept`."""
+    low = 0
+    for j in range(1, len(kept)):
+        if kept[j] < kept[low]:
+            low = j
+    return low
+
+
+@njit(cache=True, nogil=True)
 def _accumulate(values, count, pixel, spp, mean, m2, m3, cross, batch_sums, largest):
     """`PixelMoments.add` in one pass, in place: per pixel, the batch's own mean, M2, M3 and cross M2
     merged as in `Moments.merge`, its samples added to their batches and their sizes (channel sums) to
@@ -108,39 +118,39 @@ def _accumulate(values, count, pixel, spp, mean, m2, m3, cross, batch_sums, larg
     m, s = values.shape[0], values.shape[1]
     total = count + s
     weight = count * s / total
+    own, acc2, acc3, pair = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for i in range(m):
+        low = _smallest(largest[i])
+        own[:] = 0.0
         for k in range(s):
             sample = count + k
             b = (sample * BATCHES) // spp if spp >= BATCHES else (pixel[i] * spp + sample) % BATCHES
             size = values[i, k, 0] + values[i, k, 1] + values[i, k, 2]
             for c in range(3):
                 batch_sums[i, b, c] += values[i, k, c]
-            low = 0
-            for j in range(1, largest.shape[1]):
-                if largest[i, j] < largest[i, low]:
-                    low = j
+                own[c] += values[i, k, c]
             if size > largest[i, low]:
                 largest[i, low] = size
-        own, delta = np.empty(3), np.empty(3)
+                low = _smallest(largest[i])
+        own /= s
+        acc2[:], acc3[:], pair[:] = 0.0, 0.0, 0.0
+        for k in range(s):
+            d0, d1, d2 = values[i, k, 0] - own[0], values[i, k, 1] - own[1], values[i, k, 2] - own[2]
+            pair[0] += d0 * d1  # PAIRS: RG, RB, GB
+            pair[1] += d0 * d2
+            pair[2] += d1 * d2
+            acc2[0] += d0 * d0
+            acc2[1] += d1 * d1
+            acc2[2] += d2 * d2
+            acc3[0] += d0 * d0 * d0
+            acc3[1] += d1 * d1 * d1
+            acc3[2] += d2 * d2 * d2
         for c in range(3):
-            acc = 0.0
-            for k in range(s):
-                acc += values[i, k, c]
-            own[c] = acc / s
-            delta[c] = own[c] - mean[i, c]
-        for p in range(3):
-            x, y = (0, 0, 1)[p], (1, 2, 2)[p]  # PAIRS
-            acc = 0.0
-            for k in range(s):
-                acc += (values[i, k, x] - own[x]) * (values[i, k, y] - own[y])
-            cross[i, p] += acc + delta[x] * delta[y] * weight
+            delta = own[c] - mean[i, c]
+            x, y = (0, 0, 1)[c], (1, 2, 2)[c]
+            cross[i, c] += pair[c] + (own[x] - mean[i, x]) * (own[y] - mean[i, y]) * weight
+            m3[i, c] += (acc3[c] + delta ** 3 * weight * (count - s) / total
+                         + 3.0 * delta * (count * acc2[c] - s * m2[i, c]) / total)
+            m2[i, c] += acc2[c] + delta * delta * weight
         for c in range(3):
-            acc2, acc3 = 0.0, 0.0
-            for k in range(s):
-                d = values[i, k, c] - own[c]
-                acc2 += d * d
-                acc3 += d * d * d
-            m3[i, c] += (acc3 + delta[c] ** 3 * weight * (count - s) / total
-                         + 3.0 * delta[c] * (count * acc2 - s * m2[i, c]) / total)
-            m2[i, c] += acc2 + delta[c] * delta[c] * weight
-            mean[i, c] += delta[c] * (s / total)
+            mean[i, c] += (own[c] - mean[i, c]) * (s / total)

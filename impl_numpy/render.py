@@ -50,9 +50,14 @@ def _run_batches(ctx, strategy, P, N, pixel, spp, rng, stats) -> PixelMoments:
     frames = shading_frames(N)
     moments = PixelMoments(pixel, spp)
     per_batch = max(1, BATCH // max(len(P), 1))
+    rows = None  # every batch but the last has the same rows: repeated once
     for done in range(0, spp, per_batch):
         s = min(per_batch, spp - done)
-        batch = sample_values(ctx, strategy, np.repeat(P, s, axis=0), np.repeat(frames, s, axis=0), rng)
+        if rows is None or len(rows[0]) != s * len(P):
+            rows = np.repeat(P, s, axis=0), np.repeat(frames, s, axis=0)
+            for a in rows:
+                a.flags.writeable = False
+        batch = sample_values(ctx, strategy, *rows, rng)
         moments.add(batch.values.reshape(len(P), s, 3))
         stats["probe_rays"] += batch.probe_rays
         stats["shadow_rays"] += batch.shadow_rays

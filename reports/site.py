@@ -9,7 +9,6 @@ fetch, so the page opens from disk. The directory is built beside
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import shutil
@@ -25,6 +24,7 @@ from bssrdf_api.errors import InputError
 from bssrdf_api.files import current_umask
 from reference.strategy import Strategy
 from reports.benchmarks import load_benchmark_files
+from reports.processes import map_in_processes
 from reports.html import missing
 from reports.html.calibration import calibration_section
 from reports.html.changes import banner, regressions_section
@@ -99,13 +99,12 @@ def commit_subjects(commits) -> dict:
     return out
 
 
-def compare(store: Store, results, baseline_id: str | None, alpha: float) -> Comparison | None:
+def compare(ctx: ReportContext) -> Comparison | None:
     """Every statistical test of this run against the baseline run (correctness; timings: `reports.perf_history`)."""
-    if baseline_id is None:
+    if ctx.baseline_results is None:
         return None
-    base = normalise(store.results(baseline_id))
-    changes = compare_results(base, results, functools.partial(row_images, store.root))
-    return sidak(changes, alpha)
+    changes = compare_results(ctx.baseline_results, ctx.results, ctx.images)
+    return sidak(changes, ctx.alpha)
 
 
 def default_fit_files(store_root: Path) -> list[Path]:
@@ -220,28 +219,57 @@ SECTIONS = [
 
 def report_context(store: Store, run_id: str, baseline: str | None, benchmarks_dir, fit_files,
                    alpha: float, perf_rule: Rule = Rule()) -> ReportContext:
-    """Read the run, its baseline (tested against it) and its suite's history from ``store``."""
+    """Read the run, its baseline and its suite's history from ``store`` (the comparison with the
+    baseline is one of `build_page`'s parts)."""
     run = store.run(run_id)
     results = normalise(store.results(run_id))
     baseline_id = resolve_baseline(store, run, baseline)
     if baseline_id is not None:
         store.run(baseline_id, field="--baseline")
+    baseline_results = normalise(store.results(baseline_id)) if baseline_id is not None else None
     bench_files = load_benchmark_files(benchmarks_dir) if benchmarks_dir else []
     history = [(r, normalise(store.results(r["run_id"]))) for r in reversed(store.runs(run["suite"])[:HISTORY_RUNS])]
     return ReportContext(
         run=run, results=results,
         groups=[Group(i, key, jobs, select_rows(jobs)) for i, (key, jobs) in enumerate(groups(results))],
-        baseline_id=baseline_id, comparison=compare(store, results, baseline_id, alpha),
+        baseline_id=baseline_id, baseline_results=baseline_results, comparison=None,
         bench_files=bench_files, history=history,
         subjects=commit_subjects([run.get("git_commit")] + [r.get("git_commit") for r, _ in history]),
         fit_files=fit_files, store_root=store.root, alpha=alpha, perf_rule=perf_rule)
 
 
-def build_page(ctx: ReportContext) -> str:
-    """The page's HTML from every section of `SECTIONS` (their data scripts land in ``ctx.scripts``)."""
-    ctx.scripts["data/colour-maps.js"] = colour_maps_js()
-    sections = [(anchor, title.format(run=ctx.run), body) for anchor, title, build in SECTIONS
-                if (body := build(ctx)) is not None]
+# `build_page`'s parts, started longest first (cProfile of the 934-job nightly: speed 17 s, the
+# comparison 15 s, claims 7 s, grids 5 s, the rest 6 s); the regressions section waits for the comparison.
+COMPARISON = "comparison"
+LONGEST_FIRST = ("speed", COMPARISON, "claims", "grids")
+REPORT_PROCESSES = 2
+
+
+def _part(ctx: ReportContext, name: str):
+    """One part of the page: the comparison, or a section's body and the data scripts it added."""
+    if name == COMPARISON:
+        return compare(ctx)
+    before = set(ctx.scripts)
+    body = next(build for anchor, _, build in SECTIONS if anchor == name)(ctx)
+    return body, {path: text for path, text in ctx.scripts.items() if path not in before}
+
+
+def build_page(ctx: ReportContext, processes: int = REPORT_PROCESSES) -> str:
+    """The page's HTML from every section of `SECTIONS` (their data scripts land in ``ctx.scripts``)
+    and ``ctx.comparison``, the parts built by up to ``processes`` spawned processes
+    (`reports.processes.map_in_processes`); the page is the same whatever their number."""
+    later = ("regressions",)
+    names = list(LONGEST_FIRST) + [a for a, _, _ in SECTIONS if a not in LONGEST_FIRST + later]
+    built = dict(zip(names, map_in_processes(_part, ctx, names, processes)))
+    ctx.comparison = built.pop(COMPARISON)
+    built.update({name: _part(ctx, name) for name in later})
+    ctx.scripts = {"data/colour-maps.js": colour_maps_js()}
+    sections = []
+    for anchor, title, _ in SECTIONS:
+        body, scripts = built[anchor]
+        ctx.scripts.update(scripts)
+        if body is not None:
+            sections.append((anchor, title.format(run=ctx.run), body))
     return render("page.html", run=ctx.run, sections=sections, scripts=list(ctx.scripts),
                   banner=banner(ctx.comparison, ctx.baseline_id),
                   header=render("header.html", run=ctx.run, results=ctx.results, baseline_id=ctx.baseline_id,
@@ -280,9 +308,9 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
         if fit_files is None:
             fit_files = default_fit_files(store.root)
         ctx = report_context(store, run_id, baseline, benchmarks_dir, fit_files, alpha, perf_rule)
-        html = build_page(ctx)
     finally:
         store.close()
+    html = build_page(ctx)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:

@@ -36,11 +36,17 @@ def cpu_count() -> int:
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-def _worker_init(parent: int):
+def _worker_init(parent: int, threads: int):
     """Workers leave Ctrl-C to the parent, which records the run as interrupted and stops the pool; on
     Linux a worker is also sent SIGTERM when its parent dies, however it died (no orphaned jobs). The
     signal comes when the *thread* that spawned the worker ends: `LocalPool` is driven from one
-    long-lived thread (the runner's). A parent already gone when this runs: the worker exits."""
+    long-lived thread (the runner's). A parent already gone when this runs: the worker exits.
+
+    OpenMP (FLIP's, in every job's metrics) gets the job's ``threads`` too, before any library loads
+    it: left to itself it starts a thread per core in every worker, and those spin-wait between
+    calls on the cores the other workers render on (smoke-sized suite, 2 workers: 1.6x the wall time;
+    Dask's nanny sets ``OMP_NUM_THREADS=1`` for the same reason)."""
+    os.environ["OMP_NUM_THREADS"] = str(threads)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
@@ -63,7 +69,7 @@ class LocalPool:
 
     def _new_pool(self):
         return cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                      initializer=_worker_init, initargs=(os.getpid(),))
+                                      initializer=_worker_init, initargs=(os.getpid(), self.threads))
 
     def submit(self, fn, *args):
         return self._pool.submit(fn, *args)

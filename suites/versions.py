@@ -7,6 +7,7 @@ in the store beside results they cannot be compared with.
 
 from __future__ import annotations
 
+import functools
 from importlib import metadata
 
 from suites.jobs import _code_version
@@ -17,7 +18,13 @@ CHECKED_PACKAGES = ("bssrdf-bench", "numpy", "embreex", "mitsuba")
 def code_versions() -> dict[str, str | None]:
     """The installed versions of `CHECKED_PACKAGES` (None where one is missing) and
     ``reference code``: the package version and the hash of the code that computes
-    reference images (`suites.jobs._code_version`)."""
+    reference images (`suites.jobs._code_version`). Read once per process: the code it has
+    loaded (a package upgraded on disk meanwhile is not what it runs)."""
+    return dict(_loaded_versions())
+
+
+@functools.cache
+def _loaded_versions() -> dict[str, str | None]:
     versions = {}
     for name in CHECKED_PACKAGES:
         try:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -13,7 +14,7 @@ from PIL import Image
 
 from reports.html.history import history_section
 from reports.images import bias_map
-from reports.site import resolve_baseline, write_site
+from reports.site import build_page, report_context, resolve_baseline, write_site
 from suites.store import Store
 from tests.cli import bench
 from bssrdf_api.exr import write_exr
@@ -136,3 +137,19 @@ def test_a_skewed_job_reads_not_testable_skewed():
                                       "{{ verdict(nan, none, high) }}|{{ verdict(nan, none, low) }}|{{ verdict(1.0, 1.0, high) }}")
     skewed, plain, biased = cells.render(nan=float("nan"), high=5 * SKEWNESS_MAX, low=SKEWNESS_MAX / 2).split("|")
     assert "not testable: skewed (g = 0.5)" in skewed and plain == "<td>—</td>" and "biased" in biased
+
+
+def test_the_page_is_the_same_whether_its_parts_are_built_in_one_process_or_two(tmp_path):
+    """`build_page` on two forked processes gives the page of one, comparison and data scripts included
+    (plots compared up to their id prefixes, a hash of the SVG text that holds its date)."""
+    store = Store(tmp_path / "bssrdf.sqlite")
+    add_run(store, "base", seed=1, started_at="2026-12-01T00:00:00")
+    add_run(store, "night", seed=2, started_at="2026-12-02T00:00:00", variance_factor={("embree", "normal/mis/all"): 3.0})
+    pages = []
+    for processes in (1, 2):
+        ctx = report_context(store, "night", "previous", None, [], 0.01)
+        html = build_page(ctx, processes)
+        pages.append((re.sub(r"p[0-9a-f]{8}-", "", re.sub(r"written[^<]*", "", html)), ctx.scripts,
+                      [(c.subject, c.test, c.p, c.significant) for c in ctx.comparison.changes]))
+    store.close()
+    assert pages[0] == pages[1] and pages[0][2]

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from bssrdf_bench.cli import main
 from metrics.flip import flip_map
@@ -266,3 +267,23 @@ def test_workers_stop_when_their_runner_is_killed(tmp_path):
         assert _gone(workers, timeout=10)
     finally:
         _kill_all(proc, workers)
+
+
+def _threads_started_by_flip() -> int:
+    """In a pool worker: the threads this process gained by computing one HDR-FLIP map."""
+    before = len(os.listdir("/proc/self/task"))
+    ref = np.random.default_rng(0).exponential(size=(32, 32, 3))
+    flip_map(ref * 1.1, ref, np.ones((32, 32), bool))
+    return len(os.listdir("/proc/self/task")) - before
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or len(os.sched_getaffinity(0)) < 2,
+                    reason="needs /proc and two cores (one core gives OpenMP a single thread anyway)")
+def test_pool_workers_run_openmp_on_their_share_of_the_cores():
+    # Left to itself, FLIP's OpenMP starts a thread per core in each worker, spinning on the cores
+    # the other workers render on (1.6x the wall time of a smoke-sized suite, 2 workers).
+    pool = LocalPool(2, threads=1)
+    try:
+        assert pool.submit(_threads_started_by_flip).result() == 0
+    finally:
+        pool.close()

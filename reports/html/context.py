@@ -40,7 +40,8 @@ class ReportContext:
     results: pd.DataFrame
     groups: list[Group]
     baseline_id: str | None
-    comparison: Comparison | None
+    baseline_results: pd.DataFrame | None  # the baseline run's results (normalised), None without one
+    comparison: Comparison | None  # the tests against the baseline (filled in by `reports.site.build_page`)
     bench_files: list
     history: list[tuple[dict, pd.DataFrame]]
     subjects: dict
