@@ -14,4 +14,4 @@ class InputError(ValueError):
         super().__init__(f"{field}: {problem}")
 
     def __reduce__(self):  # pickles with its field (a report section built in another process)
-        return type(self), (self.field, self.problem)
+        return type(self), (self.field, self.problem), self.__dict__

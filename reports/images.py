@@ -141,9 +141,9 @@ def load_job_images(store_dir, image_path, exact_path=None) -> JobImages:
     mask = np.ones(mean.shape[:2], bool) if mask is None else mask
     ref = var_ref = None
     if exact_path:
-        path = Path(store_dir) / exact_path
+        path = (Path(store_dir) / exact_path).resolve()
         stat = path.stat() if path.is_file() else None
-        ref, var_ref, ref_mask = _reference(path, stat and (stat.st_mtime_ns, stat.st_size))
+        ref, var_ref, ref_mask = _reference(path, stat and (stat.st_ino, stat.st_mtime_ns, stat.st_ctime_ns, stat.st_size))
         if ref_mask is not None:
             mask = mask & ref_mask
     return JobImages(mean=mean, var=var, mask=mask, ref=ref, var_ref=var_ref,
@@ -153,7 +153,7 @@ def load_job_images(store_dir, image_path, exact_path=None) -> JobImages:
 @functools.lru_cache(maxsize=64)
 def _reference(path: Path, stamp) -> tuple:
     """A reference EXR's mean, variance and mask, read-only: read once for the many jobs that share it
-    (the exact images and ground truths; ``stamp``, its mtime and size, keys a file rewritten since)."""
+    (the exact images and ground truths; ``stamp``, its inode, times and size, keys a file rewritten since)."""
     channels = split_channels(read_exr(path)[0])
     for a in channels:
         if a is not None:

@@ -10,6 +10,7 @@ The shared argument reaches each process once, pickled, when it starts.
 from __future__ import annotations
 
 import multiprocessing
+import os
 from concurrent.futures import ProcessPoolExecutor
 
 _SHARED = None  # (function, shared argument) of this worker process, set by `_receive`
@@ -29,13 +30,22 @@ def map_in_processes(fn, shared, items, processes: int) -> list:
     """``[fn(shared, item) for item in items]``, computed by up to ``processes`` spawned processes.
 
     ``fn`` is a module-level function; ``shared`` is sent once to each process. Results come back
-    pickled, in the order of ``items``, which start in that order (list the longest first). With
+    pickled, in the order of ``items``, which start in that order (list the longest first). Each
+    process runs OpenMP on one thread (``OMP_NUM_THREADS`` is 1 while they start). With
     ``processes`` 1 or a single item, everything runs in this process. An exception in a part is
     raised here.
     """
     items = list(items)
     if processes <= 1 or len(items) <= 1:
         return [fn(shared, item) for item in items]
-    with ProcessPoolExecutor(min(processes, len(items)), mp_context=multiprocessing.get_context("spawn"),
-                             initializer=_receive, initargs=(fn, shared)) as pool:
-        return list(pool.map(_call, items))
+    omp = os.environ.get("OMP_NUM_THREADS")
+    os.environ["OMP_NUM_THREADS"] = "1"  # the processes share the cores: OpenMP (FLIP) one thread each
+    try:
+        with ProcessPoolExecutor(min(processes, len(items)), mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=_receive, initargs=(fn, shared)) as pool:
+            return list(pool.map(_call, items))
+    finally:
+        if omp is None:
+            os.environ.pop("OMP_NUM_THREADS")
+        else:
+            os.environ["OMP_NUM_THREADS"] = omp

@@ -9,6 +9,7 @@ fetch, so the page opens from disk. The directory is built beside
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
@@ -38,9 +39,10 @@ from reports.html.performance import performance
 from reports.html.speed import speed_section
 from reports.html.tables import json_summary, metrics_table, peers_table, stability_table, summary_table
 from reports.html.templates import render
-from reports.images import COLOUR_MAPS, colour_bar_png, row_images
+from reports.images import COLOUR_MAPS, colour_bar_png
 from reports.perf_history import Rule
 from reports.regression import Comparison, compare_results, sidak
+from suites.executors import cpu_count
 from suites.store import Store
 
 STATIC = Path(__file__).with_name("static")
@@ -243,15 +245,16 @@ def report_context(store: Store, run_id: str, baseline: str | None, benchmarks_d
 COMPARISON = "comparison"
 LONGEST_FIRST = ("speed", COMPARISON, "claims", "grids")
 REPORT_PROCESSES = 2
+PARALLEL_FROM_JOBS = 300  # smaller runs are reported in this process (a spawned one imports for ~2 s)
 
 
 def _part(ctx: ReportContext, name: str):
-    """One part of the page: the comparison, or a section's body and the data scripts it added."""
+    """One part of the page: the comparison, or a section's body and the data scripts it wrote."""
     if name == COMPARISON:
         return compare(ctx)
-    before = set(ctx.scripts)
-    body = next(build for anchor, _, build in SECTIONS if anchor == name)(ctx)
-    return body, {path: text for path, text in ctx.scripts.items() if path not in before}
+    own = dataclasses.replace(ctx, scripts={})
+    body = next(build for anchor, _, build in SECTIONS if anchor == name)(own)
+    return body, own.scripts
 
 
 def build_page(ctx: ReportContext, processes: int = REPORT_PROCESSES) -> str:
@@ -310,7 +313,7 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
         ctx = report_context(store, run_id, baseline, benchmarks_dir, fit_files, alpha, perf_rule)
     finally:
         store.close()
-    html = build_page(ctx)
+    html = build_page(ctx, min(REPORT_PROCESSES, cpu_count()) if len(ctx.results) >= PARALLEL_FROM_JOBS else 1)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:

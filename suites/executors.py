@@ -44,7 +44,7 @@ def _worker_init(parent: int, threads: int):
 
     OpenMP (FLIP's, in every job's metrics) gets the job's ``threads`` too, before any library loads
     it: left to itself it starts a thread per core in every worker, and those spin-wait between
-    calls on the cores the other workers render on (smoke-sized suite, 2 workers: 1.6x the wall time;
+    calls on the cores the other workers render on (a 58-job suite, 2 workers: 1.6x the wall time;
     Dask's nanny sets ``OMP_NUM_THREADS=1`` for the same reason)."""
     os.environ["OMP_NUM_THREADS"] = str(threads)
     signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -18,20 +18,19 @@ CHECKED_PACKAGES = ("bssrdf-bench", "numpy", "embreex", "mitsuba")
 def code_versions() -> dict[str, str | None]:
     """The installed versions of `CHECKED_PACKAGES` (None where one is missing) and
     ``reference code``: the package version and the hash of the code that computes
-    reference images (`suites.jobs._code_version`). Read once per process: the code it has
-    loaded (a package upgraded on disk meanwhile is not what it runs)."""
-    return dict(_loaded_versions())
+    reference images (`suites.jobs._code_version`, cached there). The package versions are read
+    once per process: the code it has loaded (a package upgraded on disk meanwhile is not what it runs)."""
+    return {**_package_versions(), "reference code": _code_version()}
 
 
 @functools.cache
-def _loaded_versions() -> dict[str, str | None]:
+def _package_versions() -> dict[str, str | None]:
     versions = {}
     for name in CHECKED_PACKAGES:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
-    versions["reference code"] = _code_version()
     return versions
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import pickle
 import re
 
 import numpy as np
@@ -17,6 +18,7 @@ from reports.images import bias_map
 from reports.site import build_page, report_context, resolve_baseline, write_site
 from suites.store import Store
 from tests.cli import bench
+from bssrdf_api.errors import InputError
 from bssrdf_api.exr import write_exr
 from tests.test_report_data import add_run, exact_image, render
 
@@ -140,7 +142,7 @@ def test_a_skewed_job_reads_not_testable_skewed():
 
 
 def test_the_page_is_the_same_whether_its_parts_are_built_in_one_process_or_two(tmp_path):
-    """`build_page` on two forked processes gives the page of one, comparison and data scripts included
+    """`build_page` on two spawned processes gives the page of one, comparison and data scripts included
     (plots compared up to their id prefixes, a hash of the SVG text that holds its date)."""
     store = Store(tmp_path / "bssrdf.sqlite")
     add_run(store, "base", seed=1, started_at="2026-12-01T00:00:00")
@@ -153,3 +155,11 @@ def test_the_page_is_the_same_whether_its_parts_are_built_in_one_process_or_two(
                       [(c.subject, c.test, c.p, c.significant) for c in ctx.comparison.changes]))
     store.close()
     assert pages[0] == pages[1] and pages[0][2]
+
+
+def test_an_input_error_crosses_a_process_boundary_whole():
+    """A section built in another process that refuses its input reaches the CLI as the same one-line
+    error: InputError pickles with its field and problem (API 1.4)."""
+    error = pickle.loads(pickle.dumps(InputError("EXR cache/x.exr", "cannot be read (truncated)")))
+    assert (type(error), error.field, error.problem, str(error)) == \
+        (InputError, "EXR cache/x.exr", "cannot be read (truncated)", "EXR cache/x.exr: cannot be read (truncated)")

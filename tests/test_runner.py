@@ -281,7 +281,7 @@ def _threads_started_by_flip() -> int:
                     reason="needs /proc and two cores (one core gives OpenMP a single thread anyway)")
 def test_pool_workers_run_openmp_on_their_share_of_the_cores():
     # Left to itself, FLIP's OpenMP starts a thread per core in each worker, spinning on the cores
-    # the other workers render on (1.6x the wall time of a smoke-sized suite, 2 workers).
+    # the other workers render on (1.6x the wall time of a 58-job suite, 2 workers).
     pool = LocalPool(2, threads=1)
     try:
         assert pool.submit(_threads_started_by_flip).result() == 0
