@@ -7,7 +7,9 @@
   which a ray leaving its lit side (n . w > 0, the only side `irradiance` casts
   from) never meets again. Occluders keep the object in the scene: Embree's
   float32 answer for a ray within an ulp of an occluder's edge depends on the
-  scene around it, and the images stay as they were;
+  scene around it, and the images stay as they were. With a convex object the
+  scene carries the occluders' rectangles, which decide the rays far from their
+  edges (`impl_numpy.irradiance`);
 - ``occluders``: occluders alone (is a primary hit hidden behind one?), or None.
 
 All share the local origin (the object's centre, or for the half-space the
@@ -86,10 +88,14 @@ def build_context(scene, profile, region_lo, region_hi) -> EmbreeContext:
 def build_ray_scenes(scene, mesh: Mesh, origin: np.ndarray) -> tuple[RayScene, RayScene | None, RayScene | None]:
     """The object, shadow and occluder scenes of `scene` with its object tessellated as `mesh`."""
     occluders = [rectangle_mesh(o.corners) for o in scene.occluders]
-    if not occluders and isinstance(scene.object, CONVEX_OBJECTS):
+    convex = isinstance(scene.object, CONVEX_OBJECTS)
+    if not occluders and convex:
         return build_ray_scene([mesh], origin), None, None
-    return build_ray_scene([mesh], origin), build_ray_scene([mesh] + occluders, origin), \
-        build_ray_scene(occluders, origin) if occluders else None
+    shadow = build_ray_scene([mesh] + occluders, origin)
+    if convex:  # only the occluders can block: their rectangles decide the rays away from their edges
+        corners = np.array([o.corners for o in scene.occluders]) - origin
+        shadow.rectangles = corners.astype(np.float32).astype(np.float64)
+    return build_ray_scene([mesh], origin), shadow, build_ray_scene(occluders, origin) if occluders else None
 
 
 _RAY_SCENES: OrderedDict = OrderedDict()

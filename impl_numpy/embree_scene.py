@@ -43,6 +43,9 @@ class RayScene:
     # Another engine's closest-hit query, (origins32, dirs32, tfar32) -> {"tfar", "primID"}, in place of
     # Embree's (the benchmark runs the same multi-hit loop on Mitsuba this way).
     query: object = None
+    # (k, 4, 3) corners of the rectangles that alone can block a shadow ray (the rest of the scene cannot),
+    # about the local origin as Embree holds them, or None (impl_numpy.irradiance).
+    rectangles: np.ndarray | None = None
 
 
 def build_ray_scene(meshes: list[Mesh], origin: np.ndarray) -> RayScene:

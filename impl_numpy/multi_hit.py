@@ -24,6 +24,14 @@ times between two points outside it (odd between inside and outside), so a
 segment whose count has the wrong parity is cast again, moved sideways by a
 few offsets (a measure-zero change of the sample).
 
+Every closed mesh here bounds a convex solid (a sphere's geodesic mesh, a
+box), which a line crosses at most twice: once between an end inside and an
+end outside, never between two ends inside, zero or two times between two
+ends outside. Where both ends are certainly on their side (`CERTAIN_OFFSETS`
+from the surface, far above float32 rounding), a segment stops being cast once
+it has that many crossings, and one with both ends inside is not cast at all:
+the casts skipped are the final misses, which find nothing.
+
 Between two Embree calls the crossings are recorded and the live rays moved
 on by one compiled loop (numba, `_advance`); the parity check is another.
 """
@@ -41,6 +49,8 @@ DUPLICATE_OFFSETS = 4.0
 PARITY_RETRIES = 3
 CHUNK = 1 << 15  # segments per thread when a pool is given
 NUDGE_OFFSETS = 16.0
+CERTAIN_OFFSETS = 16.0  # a segment end this many offsets from the surface is surely on its side (convexity rule)
+UNKNOWN = -1  # crossings left of a segment whose ends are not both certain: cast until it misses
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -67,16 +77,48 @@ def _parity_kernel(origins, directions, lengths, counts, kind, a, b, sure_gap):
     return bad
 
 
-def _wrong_parity(mesh, origins, directions, lengths, counts) -> np.ndarray:
-    """`Mesh.contains` of both ends of every segment, as one loop."""
+@njit(cache=True, nogil=True)
+def _crossings_kernel(origins, directions, lengths, kind, a, b, sure_gap):
+    """Crossings of each segment with a convex closed surface: 1 (one end inside), 0 (both inside),
+    at most 2 (both outside), or `UNKNOWN` (an end within `sure_gap` of the surface)."""
+    left = np.empty(len(origins), np.int64)
+    for i in range(len(origins)):
+        x, y, z = origins[i, 0], origins[i, 1], origins[i, 2]
+        in_a, sure_a = _inside(x, y, z, kind, a, b, sure_gap)
+        t = lengths[i]
+        in_b, sure_b = _inside(x + t * directions[i, 0], y + t * directions[i, 1], z + t * directions[i, 2],
+                               kind, a, b, sure_gap)
+        if not (sure_a and sure_b):
+            left[i] = UNKNOWN
+        elif in_a != in_b:
+            left[i] = 1
+        else:
+            left[i] = 0 if in_a else 2
+    return left
+
+
+def _solid(mesh):
+    """The solid of a closed mesh as `_inside` takes it, and the gap within which its side is uncertain."""
     solid = mesh.solid
     if isinstance(solid, Sphere):
-        kind, a, b = 0, solid.center, np.array([solid.radius])
-        sure_gap = 2.0 * mesh.chord_error + 1e-12 * solid.radius
-    else:
-        kind, a, b, sure_gap = 1, solid.min, solid.max, 1e-12 * solid.size
+        return 0, solid.center, np.array([solid.radius]), 2.0 * mesh.chord_error + 1e-12 * solid.radius
+    return 1, solid.min, solid.max, 1e-12 * solid.size
+
+
+def _wrong_parity(mesh, origins, directions, lengths, counts) -> np.ndarray:
+    """`Mesh.contains` of both ends of every segment, as one loop."""
+    kind, a, b, sure_gap = _solid(mesh)
     return _parity_kernel(origins, directions, lengths, counts, kind, np.asarray(a, dtype=np.float64),
                           np.asarray(b, dtype=np.float64), float(sure_gap))
+
+
+def _crossings_left(scene: RayScene, origins, directions, lengths) -> np.ndarray:
+    """The crossings each segment can still have (module docstring), `UNKNOWN` without a closed mesh."""
+    if scene.closed is None:
+        return np.full(len(origins), UNKNOWN, np.int64)
+    kind, a, b, sure_gap = _solid(scene.closed)
+    return _crossings_kernel(origins, directions, lengths, kind, np.asarray(a, dtype=np.float64),
+                             np.asarray(b, dtype=np.float64), max(float(sure_gap), CERTAIN_OFFSETS * scene.offset))
 
 
 def _sideways(directions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -140,33 +182,41 @@ def probe_hits(scene: RayScene, origins: np.ndarray, directions: np.ndarray, len
 
 
 @njit(cache=True, nogil=True)
-def _begin(origins, directions, lengths, local):
-    """The float32 rays Embree sees (about the local origin), and their ends in float64 from those values."""
-    n = len(origins)
+def _begin(origins, directions, lengths, local, left):
+    """The float32 rays Embree sees (about the local origin) of the segments with crossings `left`, their
+    ends in float64 from those values, and the segments' indices."""
+    n = 0
+    for i in range(len(origins)):
+        n += left[i] != 0
     o32, d32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
     end, previous, tfar = np.empty((n, 3)), np.full((n, 3), np.nan), np.empty(n, np.float32)
-    for i in range(n):
+    ids, live = np.empty(n, np.int64), np.empty(n, np.int64)
+    m = 0
+    for i in range(len(origins)):
+        if left[i] == 0:
+            continue
         for j in range(3):
-            o32[i, j] = origins[i, j] - local[j]
-            d32[i, j] = directions[i, j]
+            o32[m, j] = origins[i, j] - local[j]
+            d32[m, j] = directions[i, j]
         for j in range(3):
-            end[i, j] = np.float64(o32[i, j]) + lengths[i] * np.float64(d32[i, j])
-        tfar[i] = lengths[i]
-    return o32, d32, end, previous, tfar
+            end[m, j] = np.float64(o32[m, j]) + lengths[i] * np.float64(d32[m, j])
+        tfar[m], ids[m], live[m] = lengths[i], i, left[i]
+        m += 1
+    return o32, d32, end, previous, tfar, ids, live
 
 
 @njit(cache=True, nogil=True)
-def _advance(t, prim, o32, d32, end, previous, ids, normals, offset, duplicate2):
+def _advance(t, prim, o32, d32, end, previous, ids, left, normals, offset, duplicate2):
     """Record the crossings of one Embree pass and re-cast from the far side of each hit face.
 
     A hit within sqrt(duplicate2) of the ray's previous crossing is that crossing again
-    (module docstring). Returns the fresh crossings (segment, local point, face) and the
-    rays still short of their ends, compacted.
+    (module docstring). A ray whose crossings `left` reach 0 is done. Returns the fresh
+    crossings (segment, local point, face) and the rays still short of their ends, compacted.
     """
     n = len(ids)
     hit_ray, hit_x, hit_prim = np.empty(n, np.int64), np.empty((n, 3)), np.empty(n, np.int32)
     n_o32, n_d32, n_tfar = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
-    n_end, n_prev, n_ids = np.empty((n, 3)), np.empty((n, 3)), np.empty(n, np.int64)
+    n_end, n_prev, n_ids, n_left = np.empty((n, 3)), np.empty((n, 3)), np.empty(n, np.int64), np.empty(n, np.int64)
     x, moved = np.empty(3), np.empty(3)
     h = m = 0
     for i in range(n):
@@ -178,11 +228,16 @@ def _advance(t, prim, o32, d32, end, previous, ids, normals, offset, duplicate2)
             x[j] = np.float64(o32[i, j]) + np.float64(t[i]) * np.float64(d32[i, j])
             gap2 += (x[j] - previous[i, j]) ** 2
             facing += normals[f, j] * np.float64(d32[i, j])
+        remaining_crossings = left[i]
         if not gap2 < duplicate2:  # NaN (no previous crossing) is fresh
             hit_ray[h], hit_prim[h] = ids[i], f
             for j in range(3):
                 hit_x[h, j] = x[j]
             h += 1
+            if remaining_crossings > 0:
+                remaining_crossings -= 1
+                if remaining_crossings == 0:
+                    continue
         side = -offset if facing < 0 else offset
         remaining = 0.0
         for j in range(3):
@@ -192,9 +247,10 @@ def _advance(t, prim, o32, d32, end, previous, ids, normals, offset, duplicate2)
             for j in range(3):
                 n_o32[m, j], n_d32[m, j] = moved[j], d32[i, j]
                 n_end[m, j], n_prev[m, j] = end[i, j], x[j]
-            n_tfar[m], n_ids[m] = remaining, ids[i]
+            n_tfar[m], n_ids[m], n_left[m] = remaining, ids[i], remaining_crossings
             m += 1
-    return (hit_ray[:h], hit_x[:h], hit_prim[:h]), (n_o32[:m], n_d32[:m], n_end[:m], n_prev[:m], n_tfar[:m], n_ids[:m])
+    return (hit_ray[:h], hit_x[:h], hit_prim[:h]), (n_o32[:m], n_d32[:m], n_end[:m], n_prev[:m], n_tfar[:m],
+                                                     n_ids[:m], n_left[:m])
 
 
 @njit(cache=True, nogil=True)
@@ -218,21 +274,20 @@ def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths
     n = len(origins)
     if n == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0, dtype=np.int32), 0
-    o32, d32, end, previous, tfar = _begin(origins, directions, lengths, scene.origin)
-    ids = np.arange(n)
+    o32, d32, end, previous, tfar, ids, left = _begin(origins, directions, lengths, scene.origin,
+                                                      _crossings_left(scene, origins, directions, lengths))
     duplicate2 = (DUPLICATE_OFFSETS * scene.offset) ** 2
-    rays, points, prims, casts = [], [], [], 0
-    for _ in range(MAX_ROUNDS):
-        casts += ids.size
+    rays, points, prims = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, np.int32)]
+    casts = rounds = 0
+    while ids.size:
+        if rounds == MAX_ROUNDS:
+            raise RuntimeError(f"probe segments still crossing after {MAX_ROUNDS} re-casts")
+        rounds, casts = rounds + 1, casts + ids.size
         t, prim = intersect(scene, o32, d32, tfar)
-        hits, live = _advance(t, prim, o32, d32, end, previous, ids, scene.normals, scene.offset, duplicate2)
+        hits, live = _advance(t, prim, o32, d32, end, previous, ids, left, scene.normals, scene.offset, duplicate2)
         rays.append(hits[0])
         points.append(hits[1])
         prims.append(hits[2])
-        o32, d32, end, previous, tfar, ids = live
-        if ids.size == 0:
-            break
-    else:
-        raise RuntimeError(f"probe segments still crossing after {MAX_ROUNDS} re-casts")
+        o32, d32, end, previous, tfar, ids, left = live
     ray, pts, prim = _by_segment(np.concatenate(rays), np.concatenate(points), np.concatenate(prims), n)
     return ray, pts + scene.origin, prim, casts

@@ -26,6 +26,7 @@ docs/statistics.md.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -212,6 +213,18 @@ def interval(err: ImageError, level: float) -> tuple[float, float]:
     return se, float(stats.t.ppf(0.5 + level / 2, dof))
 
 
+@functools.lru_cache(maxsize=256)
+def detectable_noncentrality(alpha: float, power: float, p: int, nu: float) -> float:
+    """The non-centrality at which the level-`alpha` test of `p_value` (chi-square with `p` dof, or
+    Hotelling's F with `p`, `nu` + 1 - `p`) rejects with probability `power`; the same for every job of
+    one (p, nu), so solved once."""
+    if math.isinf(nu):
+        crit = stats.chi2.isf(alpha, p)
+        return optimize.brentq(lambda lam: stats.ncx2.sf(crit, p, lam) - power, 0.0, 1e6)
+    crit = stats.f.isf(alpha, p, nu + 1 - p)
+    return optimize.brentq(lambda lam: stats.ncf.sf(crit, p, nu + 1 - p, lam) - power, 0.0, 1e6)
+
+
 def minimum_detectable_bias(err: ImageError, alpha: float, power: float = 0.8) -> float:
     """The relative bias ``delta`` (estimate = (1 + delta) reference, every channel) that the test
     of `p_value` detects with probability `power` at level `alpha` (non-central F or t)."""
@@ -222,13 +235,7 @@ def minimum_detectable_bias(err: ImageError, alpha: float, power: float = 0.8) -
         values, vectors = _principal(err.cov)
         if values.size == 0:
             return 0.0
-        p, nu = values.size, err.joint_dof
-        if math.isinf(nu):
-            crit = stats.chi2.isf(alpha, p)
-            nc = optimize.brentq(lambda lam: stats.ncx2.sf(crit, p, lam) - power, 0.0, 1e6)
-        else:
-            crit = stats.f.isf(alpha, p, nu + 1 - p)
-            nc = optimize.brentq(lambda lam: stats.ncf.sf(crit, p, nu + 1 - p, lam) - power, 0.0, 1e6)
+        nc = detectable_noncentrality(float(alpha), float(power), int(values.size), float(err.joint_dof))
         return math.sqrt(nc / float(np.sum((vectors.T @ level) ** 2 / values)))
     channels = distinct_channels(err)
     per_test = sidak_level(alpha, len(channels))

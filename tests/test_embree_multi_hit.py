@@ -5,7 +5,10 @@ twice by any line through its interior, so each segment's count of
 crossings is known without tolerance. The tests aim rays where re-casting
 goes wrong: exactly through shared edges and vertices (missed or duplicated
 hits), at grazing angles (self-hits of the triangle just left), and over
-many random lines (missed hits anywhere).
+many random lines (missed hits anywhere). They test the re-casts themselves,
+with the convexity rule that stops a segment at its last possible crossing
+switched off (it would hide an extra hit); the last test holds that rule to
+skipping only casts that find nothing.
 """
 
 from __future__ import annotations
@@ -13,12 +16,25 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from impl_numpy import multi_hit
 from impl_numpy.embree_scene import build_ray_scene
 from impl_numpy.multi_hit import probe_hits
+from impl_numpy.probes import orthonormal_basis
 from impl_numpy.tessellation import box_mesh, geodesic_sphere_mesh, sphere_mesh
 from bssrdf_api.scene import Sphere
 
 CENTRE = np.array([0.3, -0.2, 0.1])
+
+
+def _every_cast(scene, origins, directions, lengths):
+    """`multi_hit._crossings_left` without the convexity rule: every segment cast until it misses."""
+    return np.full(len(origins), multi_hit.UNKNOWN, np.int64)
+
+
+@pytest.fixture(autouse=True)
+def recast_until_a_miss(request, monkeypatch):
+    if "convexity_rule" not in request.node.name:
+        monkeypatch.setattr(multi_hit, "_crossings_left", _every_cast)
 
 
 def _box():
@@ -114,3 +130,48 @@ def test_segment_ends_are_respected():
     up = np.tile([0.0, 0.0, 1.0], (3, 1))
     ray, _, _, _ = probe_hits(scene, start, up, np.array([0.45, 0.55, 1.3]))
     assert np.bincount(ray, minlength=3).tolist() == [0, 1, 2]
+
+
+def _probe_chords(mesh, rng, n=60_000, rm=0.3):
+    """Segments as the estimator draws them: chords of the sphere of radius `rm` around points of the
+    faces, along the face's normal or a tangent, at a uniform disk point (ends inside, outside, near
+    edges and corners)."""
+    face = rng.integers(len(mesh.faces), size=n)
+    bary = rng.dirichlet(np.ones(3), size=n)
+    P = np.einsum("ik,ikd->id", bary, mesh.vertices[mesh.faces[face]])
+    N = mesh.normals[face]
+    T, B = orthonormal_basis(N)
+    frame = np.stack([N, T, B], axis=1)
+    axis = rng.integers(3, size=n)
+    a, b, c = (frame[np.arange(n), (axis + k) % 3] for k in range(3))
+    r, phi = rm * np.sqrt(rng.random(n)), 2 * np.pi * rng.random(n)
+    h = np.sqrt(rm * rm - r * r)
+    start = P + (r * np.cos(phi))[:, None] * b + (r * np.sin(phi))[:, None] * c - h[:, None] * a
+    return start, a, 2 * h
+
+
+@pytest.mark.parametrize("make", [_box, _sphere], ids=["box", "sphere"])
+def test_the_convexity_rule_skips_only_casts_that_find_nothing(make, monkeypatch):
+    """Probe chords, lines through every edge and vertex, grazing lines: the same crossings (segment,
+    point, face, bit for bit) with the rule as without, for at least a quarter fewer casts."""
+    mesh = make()
+    scene = build_ray_scene([mesh], CENTRE)
+    rng = np.random.default_rng(11)
+    points = _interior_edges_and_vertices(mesh)
+    towards = mesh.vertices.mean(axis=0) - points
+    towards /= np.linalg.norm(towards, axis=1, keepdims=True)
+    grazing = np.cross(mesh.normals[rng.integers(len(mesh.faces), size=len(points))], rng.normal(size=points.shape))
+    grazing /= np.linalg.norm(grazing, axis=1, keepdims=True)
+    chords = _probe_chords(mesh, rng)
+    sets = {"chords": chords, "edges": (points - 4 * towards, towards, np.full(len(points), 8.0)),
+            "grazing": (points - 0.2 * grazing, grazing, np.full(len(points), 0.4))}
+    casts = {}
+    for name, (origins, directions, lengths) in sets.items():
+        with_rule = probe_hits(scene, origins, directions, lengths)
+        with monkeypatch.context() as m:
+            m.setattr(multi_hit, "_crossings_left", _every_cast)
+            without = probe_hits(scene, origins, directions, lengths)
+        for kept, every in zip(with_rule[:3], without[:3]):
+            np.testing.assert_array_equal(kept, every, err_msg=name)
+        casts[name] = with_rule[3] / without[3]
+    assert casts["chords"] <= 0.75 and max(casts.values()) < 1, f"casts with the rule / without: {casts}"
