@@ -77,24 +77,17 @@ def _parity_kernel(origins, directions, lengths, counts, kind, a, b, sure_gap):
     return bad
 
 
-@njit(cache=True, nogil=True)
-def _crossings_kernel(origins, directions, lengths, kind, a, b, sure_gap):
-    """Crossings of each segment with a convex closed surface: 1 (one end inside), 0 (both inside),
-    at most 2 (both outside), or `UNKNOWN` (an end within `sure_gap` of the surface)."""
-    left = np.empty(len(origins), np.int64)
-    for i in range(len(origins)):
-        x, y, z = origins[i, 0], origins[i, 1], origins[i, 2]
-        in_a, sure_a = _inside(x, y, z, kind, a, b, sure_gap)
-        t = lengths[i]
-        in_b, sure_b = _inside(x + t * directions[i, 0], y + t * directions[i, 1], z + t * directions[i, 2],
-                               kind, a, b, sure_gap)
-        if not (sure_a and sure_b):
-            left[i] = UNKNOWN
-        elif in_a != in_b:
-            left[i] = 1
-        else:
-            left[i] = 0 if in_a else 2
-    return left
+@njit(cache=True, nogil=True, inline="always")
+def _crossings(x, y, z, dx, dy, dz, t, kind, a, b, sure_gap):
+    """Crossings of the segment (x, y, z) + s (dx, dy, dz), s in [0, t], with a convex closed surface: 1 (one
+    end inside), 0 (both inside), at most 2 (both outside), or `UNKNOWN` (an end within `sure_gap` of it)."""
+    in_a, sure_a = _inside(x, y, z, kind, a, b, sure_gap)
+    in_b, sure_b = _inside(x + t * dx, y + t * dy, z + t * dz, kind, a, b, sure_gap)
+    if not (sure_a and sure_b):
+        return UNKNOWN
+    if in_a != in_b:
+        return 1
+    return 0 if in_a else 2
 
 
 def _solid(mesh):
@@ -112,13 +105,14 @@ def _wrong_parity(mesh, origins, directions, lengths, counts) -> np.ndarray:
                           np.asarray(b, dtype=np.float64), float(sure_gap))
 
 
-def _crossings_left(scene: RayScene, origins, directions, lengths) -> np.ndarray:
-    """The crossings each segment can still have (module docstring), `UNKNOWN` without a closed mesh."""
+def _convex_solid(scene: RayScene):
+    """`_solid` of the scene's closed mesh with the convexity rule's gap (module docstring); kind -1: no
+    closed mesh, every segment cast until it misses."""
     if scene.closed is None:
-        return np.full(len(origins), UNKNOWN, np.int64)
+        return -1, np.zeros(3), np.zeros(3), 0.0
     kind, a, b, sure_gap = _solid(scene.closed)
-    return _crossings_kernel(origins, directions, lengths, kind, np.asarray(a, dtype=np.float64),
-                             np.asarray(b, dtype=np.float64), max(float(sure_gap), CERTAIN_OFFSETS * scene.offset))
+    return kind, np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), \
+        max(float(sure_gap), CERTAIN_OFFSETS * scene.offset)
 
 
 def _sideways(directions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -182,11 +176,16 @@ def probe_hits(scene: RayScene, origins: np.ndarray, directions: np.ndarray, len
 
 
 @njit(cache=True, nogil=True)
-def _begin(origins, directions, lengths, local, left):
-    """The float32 rays Embree sees (about the local origin) of the segments with crossings `left`, their
-    ends in float64 from those values, and the segments' indices."""
+def _begin(origins, directions, lengths, local, kind, a, b, sure_gap):
+    """The float32 rays Embree sees (about the local origin) of the segments that can cross the surface,
+    their ends in float64 from those values, the segments' indices and their `_crossings` (kind -1:
+    `UNKNOWN` for all)."""
+    left = np.full(len(origins), UNKNOWN, np.int64)
     n = 0
     for i in range(len(origins)):
+        if kind >= 0:
+            left[i] = _crossings(origins[i, 0], origins[i, 1], origins[i, 2], directions[i, 0], directions[i, 1],
+                                 directions[i, 2], lengths[i], kind, a, b, sure_gap)
         n += left[i] != 0
     o32, d32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
     end, previous, tfar = np.empty((n, 3)), np.full((n, 3), np.nan), np.empty(n, np.float32)
@@ -275,7 +274,7 @@ def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths
     if n == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0, dtype=np.int32), 0
     o32, d32, end, previous, tfar, ids, left = _begin(origins, directions, lengths, scene.origin,
-                                                      _crossings_left(scene, origins, directions, lengths))
+                                                      *_convex_solid(scene))
     duplicate2 = (DUPLICATE_OFFSETS * scene.offset) ** 2
     rays, points, prims = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, np.int32)]
     casts = rounds = 0

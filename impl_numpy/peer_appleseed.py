@@ -59,7 +59,7 @@ def weigh(profile, probes, ray, offset, normal):
     """SPEC R_c(d) (h, 3) and appleseed's density over its MIS weight, sum_b P_b^2 / P_a (h,)."""
     rmax = appleseed_rmax(profile)
     q = profile.lobe_pmf
-    d, r, cos = density.axis_geometry(probes.frames[ray], offset, normal)
+    d, r, cos = density.axis_geometry(np.take(probes.frames, ray, axis=0), offset, normal)
     rows = np.arange(len(d))
     axis = probes.axis_index[ray]
     r[rows, axis] = probes.r[ray]  # the chosen axis's pdf is evaluated at the sampled radius

@@ -66,7 +66,7 @@ def select(probes, ray, normal, n, rng):
 
 def weigh(profile, probes, ray, offset, normal):
     """SPEC R_c(d) (h, 3) and pbrt's Pdf_Sp (h,)."""
-    d, r, cos = density.axis_geometry(probes.frames[ray], offset, normal)
+    d, r, cos = density.axis_geometry(np.take(probes.frames, ray, axis=0), offset, normal)
     table = lobe_table(profile, np.concatenate([d[:, None], r], axis=1))  # (h, 1 + 3, K)
     pdf = np.einsum("ha,hak,k->h", cos * PEER_AXIS_PMF, table[:, 1:], channel_share(profile))
     return spec_integrand(profile, table[:, 0], d), pdf

@@ -49,15 +49,15 @@ def peer_hits(ctx, peer: str, P: np.ndarray, frames: np.ndarray, rng: np.random.
     alive = np.nonzero(probes.alive)[0]
     ray, x, prim, casts = probe_hits(ctx.object, probes.start[alive], probes.direction[alive],
                                      probes.length[alive])
-    ray, normal = alive[ray], ctx.object.normals[prim]
+    ray, normal = alive[ray], np.take(ctx.object.normals, prim, axis=0)  # take: 3-5x faster than x[i] on rows
     on = _surface(ctx.scene.object, normal)
-    ray, x, normal = ray[on], x[on], normal[on]
+    ray, x, normal = ray[on], np.compress(on, x, axis=0), np.compress(on, normal, axis=0)
     kept, weight = module.select(probes, ray, normal, n, rng)
-    ray, x, normal = ray[kept], x[kept], normal[kept]
+    ray, x, normal = ray[kept], np.take(x, kept, axis=0), np.take(normal, kept, axis=0)
     E, shadow_rays = irradiance(ctx.shadow, ctx.scene.lights, x, normal)
-    f, p = module.weigh(ctx.profile, probes, ray, x - P[ray], normal)
+    f, p = module.weigh(ctx.profile, probes, ray, x - np.take(P, ray, axis=0), normal)
     usable = (p > 0) & np.isfinite(p)
-    contribution = np.zeros_like(f)
-    contribution[usable] = (weight[usable] / p[usable])[:, None] * f[usable] * E[usable]
+    with np.errstate(divide="ignore", invalid="ignore"):  # the rows with p = 0 or inf are dropped
+        contribution = np.where(usable[:, None], (weight / p)[:, None] * f * E, 0.0)
     zero = int(np.count_nonzero((p == 0) & np.any(f * E > 0, axis=1)))
     return ray, contribution, casts, shadow_rays, zero

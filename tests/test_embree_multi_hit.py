@@ -26,15 +26,15 @@ from bssrdf_api.scene import Sphere
 CENTRE = np.array([0.3, -0.2, 0.1])
 
 
-def _every_cast(scene, origins, directions, lengths):
-    """`multi_hit._crossings_left` without the convexity rule: every segment cast until it misses."""
-    return np.full(len(origins), multi_hit.UNKNOWN, np.int64)
+def _every_cast(scene):
+    """`multi_hit._convex_solid` without the convexity rule: every segment cast until it misses."""
+    return -1, np.zeros(3), np.zeros(3), 0.0
 
 
 @pytest.fixture(autouse=True)
 def recast_until_a_miss(request, monkeypatch):
     if "convexity_rule" not in request.node.name:
-        monkeypatch.setattr(multi_hit, "_crossings_left", _every_cast)
+        monkeypatch.setattr(multi_hit, "_convex_solid", _every_cast)
 
 
 def _box():
@@ -169,7 +169,7 @@ def test_the_convexity_rule_skips_only_casts_that_find_nothing(make, monkeypatch
     for name, (origins, directions, lengths) in sets.items():
         with_rule = probe_hits(scene, origins, directions, lengths)
         with monkeypatch.context() as m:
-            m.setattr(multi_hit, "_crossings_left", _every_cast)
+            m.setattr(multi_hit, "_convex_solid", _every_cast)
             without = probe_hits(scene, origins, directions, lengths)
         for kept, every in zip(with_rule[:3], without[:3]):
             np.testing.assert_array_equal(kept, every, err_msg=name)
