@@ -7,10 +7,11 @@ from x moved off the surface along its outward normal (the lit side); where
 nothing can block a light (no occluder, a convex object: `impl_numpy.context`),
 V = 1 and no ray is cast. Where only rectangle occluders can block (a convex
 object), a ray whose crossing with each rectangle's plane lies
-`CERTAIN_OFFSETS` inside it, away from its diagonal, or outside it, is decided
-by that crossing, in float64 on the float32 values Embree sees; the rays near an
-edge (a few in a hundred on the plane's shadow step) go to Embree, and their
-answers with them. The shadow rays' origins, those decisions and the sum are
+`CERTAIN_OFFSETS` ray offsets (across the ray) inside it, away from its
+diagonal, or outside it, is decided by that crossing, in float64 on the float32
+values Embree sees; the rays near an edge (a few in a hundred on the plane's
+shadow step), near the plane or at grazing incidence go to Embree. The shadow
+rays a result reports are those Embree cast. The shadow rays' origins, those decisions and the sum are
 compiled loops (numba) around that query.
 """
 
@@ -23,6 +24,7 @@ from impl_numpy.embree_scene import RayScene, occluded
 
 SHADOW_TFAR = 1e30
 CERTAIN_OFFSETS = 16.0  # a crossing this many ray offsets from a rectangle's edges and diagonal decides the ray
+GRAZING = 0.1  # a light this close to a rectangle's plane (|cos|) leaves its rays to Embree
 BLOCKED, FREE, UNSURE = 1, 0, -1
 
 
@@ -43,42 +45,69 @@ def _shadow_rays(points, normals, direction, offset, local):
     return lit[:m], cos[:m], origins[:m]
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True, nogil=True)
+def _rectangle_frames(corners):
+    """Per rectangle (corners 0, 1, 3 span it; exact for any parallelogram): corner 0, its plane's unit
+    normal, the dual basis g1, g2 of e1 = c1 - c0, e2 = c3 - c0 (x . g1 = a for x = a e1 + b e2) and
+    the widths across the lines a = const, b = const and a = b (the diagonal 0-2): (k, 5, 3), (k, 3)."""
+    k = len(corners)
+    frames, widths = np.empty((k, 5, 3)), np.empty((k, 3))
+    for r in range(k):
+        e1, e2 = corners[r, 1] - corners[r, 0], corners[r, 3] - corners[r, 0]
+        n = np.array([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]])
+        area = np.sqrt(_dot(n, n))
+        g11, g12, g22 = _dot(e1, e1), _dot(e1, e2), _dot(e2, e2)
+        det = g11 * g22 - g12 * g12
+        d = e1 + e2
+        frames[r, 0], frames[r, 1] = corners[r, 0], n / area
+        frames[r, 2], frames[r, 3] = (g22 * e1 - g12 * e2) / det, (g11 * e2 - g12 * e1) / det
+        widths[r, 0], widths[r, 1], widths[r, 2] = area / np.sqrt(g22), area / np.sqrt(g11), area / np.sqrt(_dot(d, d))
+    return frames, widths
+
+
 @njit(cache=True, nogil=True)
 def _rectangle_shadows(origins, direction, corners, margin):
     """`BLOCKED`, `FREE` or `UNSURE` for the rays ``origins + t direction``, t > 0, against the rectangles
-    `corners` (k, 4, 3; triangles 0-1-2 and 0-2-3), by each ray's crossing with each rectangle's plane."""
-    w0, w1, w2 = np.float64(direction[0, 0]), np.float64(direction[0, 1]), np.float64(direction[0, 2])
+    `corners` (k, 4, 3; triangles 0-1-2 and 0-2-3).
+
+    A ray's crossing ``c0 + a e1 + b e2`` with a rectangle's plane (`_rectangle_frames`) decides it
+    where it lies `margin` or more, measured across the ray (margin / |cos| in the plane), inside the
+    rectangle and off its diagonal, or outside it. A ray that starts within `margin` of the plane, or
+    meets it at grazing incidence (|cos| < `GRAZING`), is `UNSURE`.
+    """
+    frames, widths = _rectangle_frames(corners)
+    w = np.empty(3)
+    for j in range(3):
+        w[j] = np.float64(direction[0, j])
+    x = np.empty(3)
     status = np.empty(len(origins), np.int8)
     for i in range(len(origins)):
-        o = (np.float64(origins[i, 0]), np.float64(origins[i, 1]), np.float64(origins[i, 2]))
         state = FREE
-        for k in range(len(corners)):
-            c = corners[k]
-            e1 = (c[1, 0] - c[0, 0], c[1, 1] - c[0, 1], c[1, 2] - c[0, 2])
-            e2 = (c[3, 0] - c[0, 0], c[3, 1] - c[0, 1], c[3, 2] - c[0, 2])
-            n = (e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0])
-            norm = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
-            height = ((c[0, 0] - o[0]) * n[0] + (c[0, 1] - o[1]) * n[1] + (c[0, 2] - o[2]) * n[2]) / norm
-            cosine = (w0 * n[0] + w1 * n[1] + w2 * n[2]) / norm
-            if abs(cosine) < 1e-6:  # along the plane: blocked only within it
-                if abs(height) <= margin:
-                    state = UNSURE
-                continue
-            t = height / cosine
-            if t < -margin:
-                continue
-            if t <= margin:
+        for r in range(len(corners)):
+            c0, unit, g1, g2 = frames[r, 0], frames[r, 1], frames[r, 2], frames[r, 3]
+            height = 0.0
+            for j in range(3):
+                height += (c0[j] - np.float64(origins[i, j])) * unit[j]
+            cosine = _dot(w, unit)
+            if abs(cosine) < GRAZING or abs(height) <= margin:
                 state = UNSURE
                 continue
-            x = (o[0] + t * w0 - c[0, 0], o[1] + t * w1 - c[0, 1], o[2] + t * w2 - c[0, 2])
-            l1 = np.sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2])
-            l2 = np.sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2])
-            u = (x[0] * e1[0] + x[1] * e1[1] + x[2] * e1[2]) / l1
-            v = (x[0] * e2[0] + x[1] * e2[1] + x[2] * e2[2]) / l2
-            if u < -margin or u > l1 + margin or v < -margin or v > l2 + margin:
+            t = height / cosine
+            if t < 0:
                 continue
-            diagonal = abs(u * l2 - v * l1) / np.sqrt(l1 * l1 + l2 * l2)  # distance to the edge 0-2
-            if margin < u < l1 - margin and margin < v < l2 - margin and diagonal > margin:
+            for j in range(3):
+                x[j] = np.float64(origins[i, j]) + t * w[j] - c0[j]
+            a, b = _dot(x, g1), _dot(x, g2)
+            m = margin / abs(cosine)
+            if (-a if a < 0 else a - 1) * widths[r, 0] > m or (-b if b < 0 else b - 1) * widths[r, 1] > m:
+                continue  # outside the strip of a or of b by more than the margin
+            if (min(a, 1 - a) * widths[r, 0] > m and min(b, 1 - b) * widths[r, 1] > m
+                    and abs(a - b) * widths[r, 2] > m):
                 state = BLOCKED
                 break
             state = UNSURE

@@ -29,8 +29,10 @@ box), which a line crosses at most twice: once between an end inside and an
 end outside, never between two ends inside, zero or two times between two
 ends outside. Where both ends are certainly on their side (`CERTAIN_OFFSETS`
 from the surface, far above float32 rounding), a segment stops being cast once
-it has that many crossings, and one with both ends inside is not cast at all:
-the casts skipped are the final misses, which find nothing.
+it has that many crossings, entering and leaving in turn, and one with both
+ends inside is not cast at all: the casts skipped are the final misses, which
+find nothing. A crossing the wrong way round (a spurious hit) turns the rule
+off for its segment, which is then cast until it misses and parity-checked.
 
 Between two Embree calls the crossings are recorded and the live rays moved
 on by one compiled loop (numba, `_advance`); the parity check is another.
@@ -80,14 +82,15 @@ def _parity_kernel(origins, directions, lengths, counts, kind, a, b, sure_gap):
 @njit(cache=True, nogil=True, inline="always")
 def _crossings(x, y, z, dx, dy, dz, t, kind, a, b, sure_gap):
     """Crossings of the segment (x, y, z) + s (dx, dy, dz), s in [0, t], with a convex closed surface: 1 (one
-    end inside), 0 (both inside), at most 2 (both outside), or `UNKNOWN` (an end within `sure_gap` of it)."""
+    end inside), 0 (both inside), at most 2 (both outside), or `UNKNOWN` (an end within `sure_gap` of it);
+    and whether the first one enters the solid."""
     in_a, sure_a = _inside(x, y, z, kind, a, b, sure_gap)
     in_b, sure_b = _inside(x + t * dx, y + t * dy, z + t * dz, kind, a, b, sure_gap)
     if not (sure_a and sure_b):
-        return UNKNOWN
+        return UNKNOWN, not in_a
     if in_a != in_b:
-        return 1
-    return 0 if in_a else 2
+        return 1, not in_a
+    return (0 if in_a else 2), not in_a
 
 
 def _solid(mesh):
@@ -179,43 +182,46 @@ def probe_hits(scene: RayScene, origins: np.ndarray, directions: np.ndarray, len
 def _begin(origins, directions, lengths, local, kind, a, b, sure_gap):
     """The float32 rays Embree sees (about the local origin) of the segments that can cross the surface,
     their ends in float64 from those values, the segments' indices and their `_crossings` (kind -1:
-    `UNKNOWN` for all)."""
-    left = np.full(len(origins), UNKNOWN, np.int64)
+    `UNKNOWN` for all), and whether the next crossing of each enters the solid."""
+    counts, enters = np.full(len(origins), UNKNOWN, np.int64), np.zeros(len(origins), np.bool_)
     n = 0
     for i in range(len(origins)):
         if kind >= 0:
-            left[i] = _crossings(origins[i, 0], origins[i, 1], origins[i, 2], directions[i, 0], directions[i, 1],
-                                 directions[i, 2], lengths[i], kind, a, b, sure_gap)
-        n += left[i] != 0
+            counts[i], enters[i] = _crossings(origins[i, 0], origins[i, 1], origins[i, 2], directions[i, 0],
+                                              directions[i, 1], directions[i, 2], lengths[i], kind, a, b, sure_gap)
+        n += counts[i] != 0
     o32, d32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
     end, previous, tfar = np.empty((n, 3)), np.full((n, 3), np.nan), np.empty(n, np.float32)
-    ids, live = np.empty(n, np.int64), np.empty(n, np.int64)
+    ids, left, entering = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.bool_)
     m = 0
     for i in range(len(origins)):
-        if left[i] == 0:
+        if counts[i] == 0:
             continue
         for j in range(3):
             o32[m, j] = origins[i, j] - local[j]
             d32[m, j] = directions[i, j]
         for j in range(3):
             end[m, j] = np.float64(o32[m, j]) + lengths[i] * np.float64(d32[m, j])
-        tfar[m], ids[m], live[m] = lengths[i], i, left[i]
+        tfar[m], ids[m], left[m], entering[m] = lengths[i], i, counts[i], enters[i]
         m += 1
-    return o32, d32, end, previous, tfar, ids, live
+    return o32, d32, end, previous, tfar, ids, left, entering
 
 
 @njit(cache=True, nogil=True)
-def _advance(t, prim, o32, d32, end, previous, ids, left, normals, offset, duplicate2):
+def _advance(t, prim, o32, d32, end, previous, ids, left, entering, normals, offset, duplicate2):
     """Record the crossings of one Embree pass and re-cast from the far side of each hit face.
 
     A hit within sqrt(duplicate2) of the ray's previous crossing is that crossing again
-    (module docstring). A ray whose crossings `left` reach 0 is done. Returns the fresh
-    crossings (segment, local point, face) and the rays still short of their ends, compacted.
+    (module docstring). A ray whose crossings `left` reach 0 is done; a fresh crossing that does
+    not enter where the ray is `entering` (or leave where it is not) turns the rule off for that
+    ray (`UNKNOWN`: cast until it misses, then the parity check). Returns the fresh crossings
+    (segment, local point, face) and the rays still short of their ends, compacted.
     """
     n = len(ids)
     hit_ray, hit_x, hit_prim = np.empty(n, np.int64), np.empty((n, 3)), np.empty(n, np.int32)
     n_o32, n_d32, n_tfar = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
     n_end, n_prev, n_ids, n_left = np.empty((n, 3)), np.empty((n, 3)), np.empty(n, np.int64), np.empty(n, np.int64)
+    n_entering = np.empty(n, np.bool_)
     x, moved = np.empty(3), np.empty(3)
     h = m = 0
     for i in range(n):
@@ -227,16 +233,19 @@ def _advance(t, prim, o32, d32, end, previous, ids, left, normals, offset, dupli
             x[j] = np.float64(o32[i, j]) + np.float64(t[i]) * np.float64(d32[i, j])
             gap2 += (x[j] - previous[i, j]) ** 2
             facing += normals[f, j] * np.float64(d32[i, j])
-        remaining_crossings = left[i]
+        remaining_crossings, enters = left[i], entering[i]
         if not gap2 < duplicate2:  # NaN (no previous crossing) is fresh
             hit_ray[h], hit_prim[h] = ids[i], f
             for j in range(3):
                 hit_x[h, j] = x[j]
             h += 1
             if remaining_crossings > 0:
-                remaining_crossings -= 1
-                if remaining_crossings == 0:
-                    continue
+                if (facing < 0) != enters:
+                    remaining_crossings = UNKNOWN
+                else:
+                    remaining_crossings, enters = remaining_crossings - 1, not enters
+                    if remaining_crossings == 0:
+                        continue
         side = -offset if facing < 0 else offset
         remaining = 0.0
         for j in range(3):
@@ -246,10 +255,10 @@ def _advance(t, prim, o32, d32, end, previous, ids, left, normals, offset, dupli
             for j in range(3):
                 n_o32[m, j], n_d32[m, j] = moved[j], d32[i, j]
                 n_end[m, j], n_prev[m, j] = end[i, j], x[j]
-            n_tfar[m], n_ids[m], n_left[m] = remaining, ids[i], remaining_crossings
+            n_tfar[m], n_ids[m], n_left[m], n_entering[m] = remaining, ids[i], remaining_crossings, enters
             m += 1
     return (hit_ray[:h], hit_x[:h], hit_prim[:h]), (n_o32[:m], n_d32[:m], n_end[:m], n_prev[:m], n_tfar[:m],
-                                                     n_ids[:m], n_left[:m])
+                                                     n_ids[:m], n_left[:m], n_entering[:m])
 
 
 @njit(cache=True, nogil=True)
@@ -273,8 +282,8 @@ def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths
     n = len(origins)
     if n == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0, dtype=np.int32), 0
-    o32, d32, end, previous, tfar, ids, left = _begin(origins, directions, lengths, scene.origin,
-                                                      *_convex_solid(scene))
+    o32, d32, end, previous, tfar, ids, left, entering = _begin(origins, directions, lengths, scene.origin,
+                                                                *_convex_solid(scene))
     duplicate2 = (DUPLICATE_OFFSETS * scene.offset) ** 2
     rays, points, prims = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, np.int32)]
     casts = rounds = 0
@@ -283,10 +292,11 @@ def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths
             raise RuntimeError(f"probe segments still crossing after {MAX_ROUNDS} re-casts")
         rounds, casts = rounds + 1, casts + ids.size
         t, prim = intersect(scene, o32, d32, tfar)
-        hits, live = _advance(t, prim, o32, d32, end, previous, ids, left, scene.normals, scene.offset, duplicate2)
+        hits, live = _advance(t, prim, o32, d32, end, previous, ids, left, entering, scene.normals, scene.offset,
+                              duplicate2)
         rays.append(hits[0])
         points.append(hits[1])
         prims.append(hits[2])
-        o32, d32, end, previous, tfar, ids, left = live
+        o32, d32, end, previous, tfar, ids, left, entering = live
     ray, pts, prim = _by_segment(np.concatenate(rays), np.concatenate(points), np.concatenate(prims), n)
     return ray, pts + scene.origin, prim, casts

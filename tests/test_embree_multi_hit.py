@@ -150,21 +150,53 @@ def _probe_chords(mesh, rng, n=60_000, rm=0.3):
     return start, a, 2 * h
 
 
+def _grazing_lines(mesh, rng, n=4000):
+    """Lines entering the solid at 1e-5 ... 1e-1 rad to a face, through points of it (as
+    `test_grazing_lines_have_no_self_hits`), 4 units either side: both ends outside."""
+    face = rng.integers(len(mesh.faces), size=n)
+    points = np.einsum("ik,ikd->id", rng.dirichlet(np.ones(3), size=n), mesh.vertices[mesh.faces[face]])
+    normal = mesh.normals[face]
+    tangent = np.cross(normal, rng.normal(size=(n, 3)))
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    angle = 10.0 ** rng.uniform(-5, -1, size=n)
+    direction = np.cos(angle)[:, None] * tangent - np.sin(angle)[:, None] * normal
+    return points - 4.0 * direction, direction, np.full(n, 8.0)
+
+
+def _edge_grazing_lines(mesh, rng, n=4000):
+    """Lines through points of the mesh's edges, 1e-5 ... 1e-1 rad inwards off the line that touches the
+    solid only there (across the edge) or off the edge itself, 4 units either side."""
+    e = np.unique(np.sort(np.concatenate([mesh.faces[:, [0, 1]], mesh.faces[:, [1, 2]], mesh.faces[:, [2, 0]]]),
+                          axis=1), axis=0)
+    edges = e[rng.integers(len(e), size=n)]
+    s = rng.random(n)[:, None]
+    points = (1 - s) * mesh.vertices[edges[:, 0]] + s * mesh.vertices[edges[:, 1]]
+    along = mesh.vertices[edges[:, 1]] - mesh.vertices[edges[:, 0]]
+    along /= np.linalg.norm(along, axis=1, keepdims=True)
+    inward = mesh.vertices.mean(axis=0) - points
+    inward -= np.einsum("ij,ij->i", inward, along)[:, None] * along
+    inward /= np.linalg.norm(inward, axis=1, keepdims=True)
+    across = np.cross(along, inward)
+    angle = 10.0 ** rng.uniform(-5, -1, size=n)
+    direction = np.cos(angle)[:, None] * across + np.sin(angle)[:, None] * inward
+    direction = np.where(rng.random(n)[:, None] < 0.5, direction, np.cos(angle)[:, None] * along
+                         + np.sin(angle)[:, None] * inward)
+    return points - 4.0 * direction, direction, np.full(n, 8.0)
+
+
 @pytest.mark.parametrize("make", [_box, _sphere], ids=["box", "sphere"])
 def test_the_convexity_rule_skips_only_casts_that_find_nothing(make, monkeypatch):
-    """Probe chords, lines through every edge and vertex, grazing lines: the same crossings (segment,
-    point, face, bit for bit) with the rule as without, for at least a quarter fewer casts."""
+    """Probe chords, lines through every edge and vertex, lines grazing a face or an edge: the same
+    crossings (segment, point, face, bit for bit) with the rule as without, with fewer casts in every
+    set (the rule at work) and at least a quarter fewer on the chords."""
     mesh = make()
     scene = build_ray_scene([mesh], CENTRE)
     rng = np.random.default_rng(11)
     points = _interior_edges_and_vertices(mesh)
     towards = mesh.vertices.mean(axis=0) - points
     towards /= np.linalg.norm(towards, axis=1, keepdims=True)
-    grazing = np.cross(mesh.normals[rng.integers(len(mesh.faces), size=len(points))], rng.normal(size=points.shape))
-    grazing /= np.linalg.norm(grazing, axis=1, keepdims=True)
-    chords = _probe_chords(mesh, rng)
-    sets = {"chords": chords, "edges": (points - 4 * towards, towards, np.full(len(points), 8.0)),
-            "grazing": (points - 0.2 * grazing, grazing, np.full(len(points), 0.4))}
+    sets = {"chords": _probe_chords(mesh, rng), "edges": (points - 4 * towards, towards, np.full(len(points), 8.0)),
+            "grazing faces": _grazing_lines(mesh, rng), "grazing edges": _edge_grazing_lines(mesh, rng)}
     casts = {}
     for name, (origins, directions, lengths) in sets.items():
         with_rule = probe_hits(scene, origins, directions, lengths)
