@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from impl_numpy.embree_scene import RayScene, build_ray_scene
+from impl_numpy.embree_scene import RayScene, build_ray_scene, to_local
 from impl_numpy.tessellation import Mesh, object_mesh, rectangle_mesh
 from reference.lobes import BurleyLobe
 from bssrdf_api.scene import Box, HalfSpace, Sphere
@@ -93,8 +93,7 @@ def build_ray_scenes(scene, mesh: Mesh, origin: np.ndarray) -> tuple[RayScene, R
         return build_ray_scene([mesh], origin), None, None
     shadow = build_ray_scene([mesh] + occluders, origin)
     if convex:  # only the occluders can block: their rectangles decide the rays away from their edges
-        corners = np.array([o.corners for o in scene.occluders]) - origin
-        shadow.rectangles = corners.astype(np.float32).astype(np.float64)
+        shadow.rectangles = to_local(shadow, np.array([o.corners for o in scene.occluders])).astype(np.float64)
     return build_ray_scene([mesh], origin), shadow, build_ray_scene(occluders, origin) if occluders else None
 
 

@@ -26,6 +26,9 @@ from impl_numpy.tessellation import Mesh
 # Offset of re-cast and shadow-ray origins: this many float32 ulps of the
 # scene's extent around the local origin (above Embree's own hit error).
 OFFSET_ULPS = 64
+# A point this many offsets from a surface, an edge or a plane is surely on its side as Embree sees it
+# (the convexity rule of `multi_hit`, the rectangle shadows of `irradiance`).
+CERTAIN_OFFSETS = 16.0
 RAY_CHUNK = 1 << 16  # rays per Embree call when a batch is spread over threads
 
 

@@ -10,9 +10,9 @@ object), a ray whose crossing with each rectangle's plane lies
 `CERTAIN_OFFSETS` ray offsets (across the ray) inside it, away from its
 diagonal, or outside it, is decided by that crossing, in float64 on the float32
 values Embree sees; the rays near an edge (a few in a hundred on the plane's
-shadow step), near the plane or at grazing incidence go to Embree. The shadow
-rays a result reports are those Embree cast. The shadow rays' origins, those decisions and the sum are
-compiled loops (numba) around that query.
+shadow step), near the plane or at grazing incidence go to Embree; the shadow
+rays a result reports are those Embree cast. The shadow rays' origins, those
+decisions and the sum are compiled loops (numba) around that query.
 """
 
 from __future__ import annotations
@@ -20,10 +20,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from impl_numpy.embree_scene import RayScene, occluded
+from impl_numpy.embree_scene import CERTAIN_OFFSETS, RayScene, occluded
 
 SHADOW_TFAR = 1e30
-CERTAIN_OFFSETS = 16.0  # a crossing this many ray offsets from a rectangle's edges and diagonal decides the ray
 GRAZING = 0.1  # a light this close to a rectangle's plane (|cos|) leaves its rays to Embree
 BLOCKED, FREE, UNSURE = 1, 0, -1
 
@@ -115,7 +114,7 @@ def _rectangle_shadows(origins, direction, corners, margin):
     return status
 
 
-def _blocked(scene: RayScene, origins, direction, pool=None) -> np.ndarray:
+def _blocked(scene: RayScene, origins, direction, pool=None) -> tuple[np.ndarray, int]:
     """Whether each shadow ray is blocked, and how many went to Embree: decided by the rectangles where
     `scene.rectangles` is set and the decision is sure, by Embree's OCCLUDED query elsewhere."""
     if scene.rectangles is None:

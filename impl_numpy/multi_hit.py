@@ -44,14 +44,13 @@ import numpy as np
 from numba import njit
 
 from bssrdf_api.scene import Sphere
-from impl_numpy.embree_scene import RayScene, intersect
+from impl_numpy.embree_scene import CERTAIN_OFFSETS, RayScene, intersect
 
 MAX_ROUNDS = 64  # far above the crossings of any scene's segment; reaching it is a bug
 DUPLICATE_OFFSETS = 4.0
 PARITY_RETRIES = 3
 CHUNK = 1 << 15  # segments per thread when a pool is given
 NUDGE_OFFSETS = 16.0
-CERTAIN_OFFSETS = 16.0  # a segment end this many offsets from the surface is surely on its side (convexity rule)
 UNKNOWN = -1  # crossings left of a segment whose ends are not both certain: cast until it misses
 
 
@@ -65,27 +64,32 @@ def _inside(x, y, z, kind, a, b, sure_gap):
     return gap < 0, abs(gap) > sure_gap
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _ends(origins, directions, lengths, i, kind, a, b, sure_gap):
+    """`_inside` of the start and of the end of segment i: (in_start, sure_start, in_end, sure_end)."""
+    x, y, z, t = origins[i, 0], origins[i, 1], origins[i, 2], lengths[i]
+    in_a, sure_a = _inside(x, y, z, kind, a, b, sure_gap)
+    in_b, sure_b = _inside(x + t * directions[i, 0], y + t * directions[i, 1], z + t * directions[i, 2],
+                           kind, a, b, sure_gap)
+    return in_a, sure_a, in_b, sure_b
+
+
 @njit(cache=True, nogil=True)
 def _parity_kernel(origins, directions, lengths, counts, kind, a, b, sure_gap):
     """Segments whose crossing count disagrees with the inside/outside state of their ends."""
     bad = np.zeros(len(origins), np.bool_)
     for i in range(len(origins)):
-        x, y, z = origins[i, 0], origins[i, 1], origins[i, 2]
-        in_a, sure_a = _inside(x, y, z, kind, a, b, sure_gap)
-        t = lengths[i]
-        in_b, sure_b = _inside(x + t * directions[i, 0], y + t * directions[i, 1], z + t * directions[i, 2],
-                               kind, a, b, sure_gap)
+        in_a, sure_a, in_b, sure_b = _ends(origins, directions, lengths, i, kind, a, b, sure_gap)
         bad[i] = sure_a and sure_b and ((counts[i] % 2 == 1) != (in_a != in_b))
     return bad
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _crossings(x, y, z, dx, dy, dz, t, kind, a, b, sure_gap):
-    """Crossings of the segment (x, y, z) + s (dx, dy, dz), s in [0, t], with a convex closed surface: 1 (one
-    end inside), 0 (both inside), at most 2 (both outside), or `UNKNOWN` (an end within `sure_gap` of it);
-    and whether the first one enters the solid."""
-    in_a, sure_a = _inside(x, y, z, kind, a, b, sure_gap)
-    in_b, sure_b = _inside(x + t * dx, y + t * dy, z + t * dz, kind, a, b, sure_gap)
+def _crossings(origins, directions, lengths, i, kind, a, b, sure_gap):
+    """Crossings of segment i with a convex closed surface: 1 (one end inside), 0 (both inside), at most 2
+    (both outside), or `UNKNOWN` (an end within `sure_gap` of it); and whether the first one enters the
+    solid."""
+    in_a, sure_a, in_b, sure_b = _ends(origins, directions, lengths, i, kind, a, b, sure_gap)
     if not (sure_a and sure_b):
         return UNKNOWN, not in_a
     if in_a != in_b:
@@ -94,18 +98,19 @@ def _crossings(x, y, z, dx, dy, dz, t, kind, a, b, sure_gap):
 
 
 def _solid(mesh):
-    """The solid of a closed mesh as `_inside` takes it, and the gap within which its side is uncertain."""
+    """The solid of a closed mesh as `_inside` takes it (float64), and the gap within which its side is
+    uncertain."""
     solid = mesh.solid
     if isinstance(solid, Sphere):
-        return 0, solid.center, np.array([solid.radius]), 2.0 * mesh.chord_error + 1e-12 * solid.radius
-    return 1, solid.min, solid.max, 1e-12 * solid.size
+        kind, a, b, gap = 0, solid.center, [solid.radius], 2.0 * mesh.chord_error + 1e-12 * solid.radius
+    else:
+        kind, a, b, gap = 1, solid.min, solid.max, 1e-12 * solid.size
+    return kind, np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), float(gap)
 
 
 def _wrong_parity(mesh, origins, directions, lengths, counts) -> np.ndarray:
     """`Mesh.contains` of both ends of every segment, as one loop."""
-    kind, a, b, sure_gap = _solid(mesh)
-    return _parity_kernel(origins, directions, lengths, counts, kind, np.asarray(a, dtype=np.float64),
-                          np.asarray(b, dtype=np.float64), float(sure_gap))
+    return _parity_kernel(origins, directions, lengths, counts, *_solid(mesh))
 
 
 def _convex_solid(scene: RayScene):
@@ -114,8 +119,7 @@ def _convex_solid(scene: RayScene):
     if scene.closed is None:
         return -1, np.zeros(3), np.zeros(3), 0.0
     kind, a, b, sure_gap = _solid(scene.closed)
-    return kind, np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), \
-        max(float(sure_gap), CERTAIN_OFFSETS * scene.offset)
+    return kind, a, b, max(sure_gap, CERTAIN_OFFSETS * scene.offset)
 
 
 def _sideways(directions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -187,8 +191,7 @@ def _begin(origins, directions, lengths, local, kind, a, b, sure_gap):
     n = 0
     for i in range(len(origins)):
         if kind >= 0:
-            counts[i], enters[i] = _crossings(origins[i, 0], origins[i, 1], origins[i, 2], directions[i, 0],
-                                              directions[i, 1], directions[i, 2], lengths[i], kind, a, b, sure_gap)
+            counts[i], enters[i] = _crossings(origins, directions, lengths, i, kind, a, b, sure_gap)
         n += counts[i] != 0
     o32, d32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
     end, previous, tfar = np.empty((n, 3)), np.full((n, 3), np.nan), np.empty(n, np.float32)

@@ -72,7 +72,8 @@ def weigh(profile, probes, ray, offset, normal):
         _, pdf_k = cycles_kernel(lobe, r)
         evals += eval_k[:, None] * profile.weights[k]
         pdf += q[k] * pdf_k
-    pick = PEER_AXIS_PMF * np.abs(np.einsum("hij,hj->hi", np.take(probes.frames, ray, axis=0), normal))   # pick_a |a . Ng|
+    frames = np.take(probes.frames, ray, axis=0)
+    pick = PEER_AXIS_PMF * np.abs(np.einsum("hij,hj->hi", frames, normal))   # pick_a |a . Ng|
     chosen = pick[np.arange(len(d)), probes.axis_index[ray]]
     with np.errstate(divide="ignore"):
         density = pdf * np.sum(pick * pick, axis=1) / chosen  # inf where the chosen axis grazes: weight 0

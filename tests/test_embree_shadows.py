@@ -14,9 +14,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from impl_numpy.embree_scene import build_ray_scene, occluded
+from impl_numpy.embree_scene import CERTAIN_OFFSETS, build_ray_scene, occluded
 from impl_numpy.estimator import sample_values
-from impl_numpy.irradiance import BLOCKED, CERTAIN_OFFSETS, SHADOW_TFAR, UNSURE, _rectangle_shadows
+from impl_numpy.irradiance import BLOCKED, SHADOW_TFAR, UNSURE, _rectangle_shadows
 from impl_numpy.primary import shading_points
 from impl_numpy.probes import shading_frames
 from impl_numpy.tessellation import box_mesh, rectangle_mesh
