@@ -34,11 +34,18 @@ ends inside is not cast at all: the casts skipped are the final misses, which
 find nothing. A crossing the wrong way round (a spurious hit) turns the rule
 off for its segment, which is then cast until it misses and parity-checked.
 
+The rule also vouches for parity: a segment that ends with an even count of
+its crossings left (none, or both of an outside pair) has the right parity,
+so only those done with an odd count left, or with the rule off, go to the
+parity check.
+
 Between two Embree calls the crossings are recorded and the live rays moved
 on by one compiled loop (numba, `_advance`); the parity check is another.
 """
 
 from __future__ import annotations
+
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -58,7 +65,8 @@ UNKNOWN = -1  # crossings left of a segment whose ends are not both certain: cas
 def _inside(x, y, z, kind, a, b, sure_gap):
     """Inside the solid (sphere: centre a, radius b[0]; box: corners a, b), and whether that is certain."""
     if kind == 0:
-        gap = np.sqrt((x - a[0]) ** 2 + (y - a[1]) ** 2 + (z - a[2]) ** 2) - b[0]
+        dx, dy, dz = x - a[0], y - a[1], z - a[2]  # products, not ** 2: numba's power here costs ~15 ns
+        gap = np.sqrt(dx * dx + dy * dy + dz * dz) - b[0]
     else:
         gap = max(a[0] - x, x - b[0], a[1] - y, y - b[1], a[2] - z, z - b[2])
     return gap < 0, abs(gap) > sure_gap
@@ -68,20 +76,23 @@ def _inside(x, y, z, kind, a, b, sure_gap):
 def _ends(origins, directions, lengths, i, kind, a, b, sure_gap):
     """`_inside` of the start and of the end of segment i: (in_start, sure_start, in_end, sure_end)."""
     x, y, z, t = origins[i, 0], origins[i, 1], origins[i, 2], lengths[i]
+    ex, ey, ez = x + t * directions[i, 0], y + t * directions[i, 1], z + t * directions[i, 2]
     in_a, sure_a = _inside(x, y, z, kind, a, b, sure_gap)
-    in_b, sure_b = _inside(x + t * directions[i, 0], y + t * directions[i, 1], z + t * directions[i, 2],
-                           kind, a, b, sure_gap)
+    in_b, sure_b = _inside(ex, ey, ez, kind, a, b, sure_gap)
     return in_a, sure_a, in_b, sure_b
 
 
 @njit(cache=True, nogil=True)
-def _parity_kernel(origins, directions, lengths, counts, kind, a, b, sure_gap):
-    """Segments whose crossing count disagrees with the inside/outside state of their ends."""
-    bad = np.zeros(len(origins), np.bool_)
-    for i in range(len(origins)):
+def _parity_kernel(origins, directions, lengths, ray, suspects, kind, a, b, sure_gap):
+    """The `suspects` whose crossing count (their entries in the sorted `ray`) disagrees with the
+    inside/outside state of their ends."""
+    bad = np.zeros(len(suspects), np.bool_)
+    for k in range(len(suspects)):
+        i = suspects[k]
+        count = np.searchsorted(ray, i, side="right") - np.searchsorted(ray, i, side="left")
         in_a, sure_a, in_b, sure_b = _ends(origins, directions, lengths, i, kind, a, b, sure_gap)
-        bad[i] = sure_a and sure_b and ((counts[i] % 2 == 1) != (in_a != in_b))
-    return bad
+        bad[k] = sure_a and sure_b and ((count % 2 == 1) != (in_a != in_b))
+    return suspects[bad]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -97,20 +108,24 @@ def _crossings(origins, directions, lengths, i, kind, a, b, sure_gap):
     return (0 if in_a else 2), not in_a
 
 
+@lru_cache(maxsize=8)
 def _solid(mesh):
-    """The solid of a closed mesh as `_inside` takes it (float64), and the gap within which its side is
-    uncertain."""
+    """The solid of a closed mesh as `_inside` takes it (float64, read-only), and the gap within which its
+    side is uncertain (remembered per mesh: asked twice per batch)."""
     solid = mesh.solid
     if isinstance(solid, Sphere):
         kind, a, b, gap = 0, solid.center, [solid.radius], 2.0 * mesh.chord_error + 1e-12 * solid.radius
     else:
         kind, a, b, gap = 1, solid.min, solid.max, 1e-12 * solid.size
-    return kind, np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), float(gap)
+    a, b = np.array(a, dtype=np.float64), np.array(b, dtype=np.float64)
+    a.flags.writeable = b.flags.writeable = False
+    return kind, a, b, float(gap)
 
 
-def _wrong_parity(mesh, origins, directions, lengths, counts) -> np.ndarray:
-    """`Mesh.contains` of both ends of every segment, as one loop."""
-    return _parity_kernel(origins, directions, lengths, counts, *_solid(mesh))
+def _wrong_parity(mesh, origins, directions, lengths, ray, suspects) -> np.ndarray:
+    """The suspects (sorted segment indices) whose count of crossings in `ray` (sorted) has the wrong
+    parity for `Mesh.contains` of their two ends, as one loop."""
+    return _parity_kernel(origins, directions, lengths, ray, suspects, *_solid(mesh))
 
 
 def _convex_solid(scene: RayScene):
@@ -160,17 +175,18 @@ def probe_hits(scene: RayScene, origins: np.ndarray, directions: np.ndarray, len
         return (np.concatenate([p[0] + i for p, i in zip(parts, starts)]), np.concatenate([p[1] for p in parts]),
                 np.concatenate([p[2] for p in parts]), sum(p[3] for p in parts))
     origins, directions, lengths = (np.ascontiguousarray(a, dtype=np.float64) for a in (origins, directions, lengths))
-    ray, points, prim, casts = _cross(scene, origins, directions, lengths)
+    ray, points, prim, casts, suspects = _cross(scene, origins, directions, lengths)
     if scene.closed is None:
         return ray, points, prim, casts
-    rng = np.random.default_rng(len(origins))  # deterministic nudges
+    rng = None
     for _ in range(PARITY_RETRIES):
-        counts = np.bincount(ray, minlength=len(origins))
-        bad = np.nonzero(_wrong_parity(scene.closed, origins, directions, lengths, counts))[0]
+        bad = _wrong_parity(scene.closed, origins, directions, lengths, ray, suspects)
         if bad.size == 0:
             break
+        rng = rng or np.random.default_rng(len(origins))  # deterministic nudges (made only when needed)
         nudged = origins[bad] + NUDGE_OFFSETS * scene.offset * _sideways(directions[bad], rng)
-        r2, p2, f2, c2 = _cross(scene, nudged, directions[bad], lengths[bad])
+        r2, p2, f2, c2, s2 = _cross(scene, nudged, directions[bad], lengths[bad])
+        suspects = bad[s2]
         keep = ~np.isin(ray, bad)
         ray = np.concatenate([ray[keep], bad[r2]])
         points = np.concatenate([points[keep], p2])
@@ -218,23 +234,29 @@ def _advance(t, prim, o32, d32, end, previous, ids, left, entering, normals, off
     (module docstring). A ray whose crossings `left` reach 0 is done; a fresh crossing that does
     not enter where the ray is `entering` (or leave where it is not) turns the rule off for that
     ray (`UNKNOWN`: cast until it misses, then the parity check). Returns the fresh crossings
-    (segment, local point, face) and the rays still short of their ends, compacted.
+    (segment, local point, face), the rays still short of their ends, compacted, and the segments of
+    the rays done with an odd count of crossings left (`UNKNOWN` included): the parity check's
+    suspects.
     """
     n = len(ids)
     hit_ray, hit_x, hit_prim = np.empty(n, np.int64), np.empty((n, 3)), np.empty(n, np.int32)
     n_o32, n_d32, n_tfar = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
     n_end, n_prev, n_ids, n_left = np.empty((n, 3)), np.empty((n, 3)), np.empty(n, np.int64), np.empty(n, np.int64)
-    n_entering = np.empty(n, np.bool_)
+    n_entering, suspects = np.empty(n, np.bool_), np.empty(n, np.int64)
     x, moved = np.empty(3), np.empty(3)
-    h = m = 0
+    h = m = q = 0
     for i in range(n):
         f = prim[i]
         if f < 0:
+            if left[i] % 2 != 0:
+                suspects[q] = ids[i]
+                q += 1
             continue
         gap2, facing = 0.0, 0.0
         for j in range(3):
             x[j] = np.float64(o32[i, j]) + np.float64(t[i]) * np.float64(d32[i, j])
-            gap2 += (x[j] - previous[i, j]) ** 2
+            step = x[j] - previous[i, j]
+            gap2 += step * step
             facing += normals[f, j] * np.float64(d32[i, j])
         remaining_crossings, enters = left[i], entering[i]
         if not gap2 < duplicate2:  # NaN (no previous crossing) is fresh
@@ -260,8 +282,12 @@ def _advance(t, prim, o32, d32, end, previous, ids, left, entering, normals, off
                 n_end[m, j], n_prev[m, j] = end[i, j], x[j]
             n_tfar[m], n_ids[m], n_left[m], n_entering[m] = remaining, ids[i], remaining_crossings, enters
             m += 1
-    return (hit_ray[:h], hit_x[:h], hit_prim[:h]), (n_o32[:m], n_d32[:m], n_end[:m], n_prev[:m], n_tfar[:m],
-                                                     n_ids[:m], n_left[:m], n_entering[:m])
+        elif remaining_crossings % 2 != 0:
+            suspects[q] = ids[i]
+            q += 1
+    return ((hit_ray[:h], hit_x[:h], hit_prim[:h]),
+            (n_o32[:m], n_d32[:m], n_end[:m], n_prev[:m], n_tfar[:m], n_ids[:m], n_left[:m], n_entering[:m]),
+            suspects[:q])
 
 
 @njit(cache=True, nogil=True)
@@ -281,25 +307,27 @@ def _by_segment(rays, points, prims, n):
 
 
 def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths: np.ndarray):
-    """One multi-hit pass: the crossings of every segment, ordered by segment then distance."""
+    """One multi-hit pass: the crossings of every segment, ordered by segment then distance, and the
+    parity check's suspects (`_advance`), sorted."""
     n = len(origins)
     if n == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0, dtype=np.int32), 0
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0, dtype=np.int32), 0, np.zeros(0, np.int64)
     o32, d32, end, previous, tfar, ids, left, entering = _begin(origins, directions, lengths, scene.origin,
                                                                 *_convex_solid(scene))
     duplicate2 = (DUPLICATE_OFFSETS * scene.offset) ** 2
-    rays, points, prims = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, np.int32)]
+    rays, points, prims, suspects = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, np.int32)], []
     casts = rounds = 0
     while ids.size:
         if rounds == MAX_ROUNDS:
             raise RuntimeError(f"probe segments still crossing after {MAX_ROUNDS} re-casts")
         rounds, casts = rounds + 1, casts + ids.size
         t, prim = intersect(scene, o32, d32, tfar)
-        hits, live = _advance(t, prim, o32, d32, end, previous, ids, left, entering, scene.normals, scene.offset,
-                              duplicate2)
+        hits, live, done = _advance(t, prim, o32, d32, end, previous, ids, left, entering, scene.normals,
+                                    scene.offset, duplicate2)
         rays.append(hits[0])
         points.append(hits[1])
         prims.append(hits[2])
+        suspects.append(done)
         o32, d32, end, previous, tfar, ids, left, entering = live
     ray, pts, prim = _by_segment(np.concatenate(rays), np.concatenate(points), np.concatenate(prims), n)
-    return ray, pts + scene.origin, prim, casts
+    return ray, pts + scene.origin, prim, casts, np.sort(np.concatenate(suspects or [np.zeros(0, np.int64)]))

@@ -16,6 +16,7 @@ from numba import njit
 
 from impl_numpy.warps import warp
 from reference.lobes import GaussianLobe
+from reference.strategy import AXIS_PMFS
 
 _GAUSSIAN, _OTHER = 0, 1
 
@@ -103,6 +104,14 @@ def _segments(P, frames, u, axis_index, r, h):
     return start, axis
 
 
+@lru_cache(maxsize=None)
+def _axis_cdf(axis: str) -> np.ndarray:
+    """The CDF of a named axis pmf (`reference.strategy.AXIS_PMFS`), read-only."""
+    cdf = np.cumsum(AXIS_PMFS[axis])
+    cdf.flags.writeable = False
+    return cdf
+
+
 @lru_cache(maxsize=16)
 def _lobe_table(profile):
     """Per lobe: kind, v (Gaussians), exp(-Rm^2 / 2v) - 1, the largest radius below Rm, Rm; and the
@@ -131,7 +140,7 @@ def sample_probes(profile, strategy, P: np.ndarray, frames: np.ndarray, u: np.nd
         h = np.sqrt(np.maximum(profile.rm_max ** 2 - r * r, 0.0))
     else:
         kind, v, expm1_rm, below_rm, rm, lobe_cdf = _lobe_table(profile)
-        axis_index, lobe, arg = _choices(u, np.cumsum(strategy.axis_pmf), lobe_cdf, expm1_rm)
+        axis_index, lobe, arg = _choices(u, _axis_cdf(strategy.axis), lobe_cdf, expm1_rm)
         r, h = _radii(lobe, np.log1p(arg, out=arg), kind, v, below_rm, rm)
         for k, lobe_k in enumerate(profile.lobes):
             if not isinstance(lobe_k, GaussianLobe):

@@ -207,3 +207,54 @@ def test_the_convexity_rule_skips_only_casts_that_find_nothing(make, monkeypatch
             np.testing.assert_array_equal(kept, every, err_msg=name)
         casts[name] = with_rule[3] / without[3]
     assert casts["chords"] <= 0.75 and max(casts.values()) < 1, f"casts with the rule / without: {casts}"
+
+
+
+def _slipping(intersect, slippery):
+    """`intersect` that slips through the first surface on rays from the float32 origins `slippery` (a
+    set of row bytes), as Embree through a vertex: the hit reported is the next one along the ray."""
+    def slipped(scene, o32, d32, tfar, pool=None):
+        t, prim = intersect(scene, o32, d32, tfar, pool)
+        rows = np.nonzero([row.tobytes() in slippery for row in o32])[0]
+        rows = rows[prim[rows] >= 0]
+        skip = (t[rows] + np.float32(8 * scene.offset)).astype(np.float32)
+        t2, p2 = intersect(scene, o32[rows] + skip[:, None] * d32[rows], d32[rows], tfar[rows] - skip)
+        t, prim = t.copy(), prim.copy()
+        t[rows], prim[rows] = np.where(p2 >= 0, skip + t2, t[rows]), p2
+        return t, prim
+    return slipped
+
+
+def _wrong_parity_anywhere(scene, mesh, origins, directions, lengths, ray):
+    """Segments (ends 64 offsets or more clear of the surface and of the mesh's chord error) whose crossing
+    count has the wrong parity."""
+    kind, a, b, gap = multi_hit._solid(mesh)
+    return multi_hit._parity_kernel(origins, directions, lengths, ray, np.arange(len(origins)), kind, a, b,
+                                    max(gap, 64 * scene.offset))
+
+
+@pytest.mark.parametrize("make", [_box, _sphere], ids=["box", "sphere"])
+def test_every_slipped_crossing_reaches_the_parity_check_under_the_convexity_rule(make, monkeypatch):
+    """Embree slipping through the first surface of every fifth segment (probe chords; on the box also
+    lines ending half an offset past the top face, whose end the rule cannot vouch for): with the rule,
+    which parity-checks only the segments done with an odd count of crossings left, no segment keeps a
+    wrong parity, where without the retries thousands do."""
+    mesh = make()
+    scene = build_ray_scene([mesh], CENTRE)
+    origins, directions, lengths = _probe_chords(mesh, np.random.default_rng(5), n=20_000)
+    if make is _box:
+        xy = np.random.default_rng(6).uniform(-0.4, 0.4, size=(2000, 2)) + CENTRE[:2]
+        top = CENTRE[2] + 0.25
+        starts = np.column_stack([xy, np.full(len(xy), top - 1.0)])
+        origins = np.concatenate([origins, starts])
+        directions = np.concatenate([directions, np.tile([0.0, 0.0, 1.0], (len(xy), 1))])
+        lengths = np.concatenate([lengths, np.full(len(xy), 1.0 + 0.5 * scene.offset)])
+    o32 = np.ascontiguousarray(origins - scene.origin, dtype=np.float32)
+    slippery = {row.tobytes() for row in o32[::5]}
+    monkeypatch.setattr(multi_hit, "intersect", _slipping(multi_hit.intersect, slippery))
+    ray = probe_hits(scene, origins, directions, lengths)[0]
+    assert _wrong_parity_anywhere(scene, mesh, origins, directions, lengths, ray).size == 0
+    assert np.all(np.bincount(ray, minlength=len(origins))[20_000:] == 2)  # the lines past the top face
+    monkeypatch.setattr(multi_hit, "PARITY_RETRIES", 0)
+    unmended = probe_hits(scene, origins, directions, lengths)[0]
+    assert _wrong_parity_anywhere(scene, mesh, origins, directions, lengths, unmended).size > 1000
