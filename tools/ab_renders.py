@@ -1,6 +1,6 @@
 """Process CPU seconds of ten renders of the nightly's mix (64 x 64, one thread, after a 1-spp warm-up).
 
-    python -m tools.ab_renders LABEL [SPP]
+    python -m tools.ab_renders LABEL [SPP] [--job K]
 
 Same-session A/B of two commits: check the old one out in a worktree and alternate (the script
 imports only the implementation's modules, so it runs against an older tree as a file),
@@ -10,7 +10,9 @@ imports only the implementation's modules, so it runs against an older tree as a
         .venv/bin/python -m tools.ab_renders new 1024
     done
 
-and compare the minimum of each job's three times (outputs: docs/measured/ab-*.txt).
+and compare the minimum of each job's three times (outputs: docs/measured/ab-*.txt). When the VM
+drifts within the run (whole runs then differ by 30%), alternate job by job instead, in the order
+old new new old old new, with ``--job K`` (one job of `JOBS`, K = 0-9).
 """
 
 from __future__ import annotations
@@ -44,9 +46,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description="process CPU seconds of ten renders of the nightly's mix")
     parser.add_argument("label", help="the first word of every line (old, new)")
     parser.add_argument("spp", nargs="?", type=int, default=256)
+    parser.add_argument("--job", type=int, choices=range(len(JOBS)), help="only this job (index into JOBS)")
     args = parser.parse_args(argv)
     total = 0.0
-    for scene_name, profile_spec, strategy_name in JOBS:
+    for scene_name, profile_spec, strategy_name in JOBS if args.job is None else [JOBS[args.job]]:
         seconds, ray = timed_render(scene_name, profile_spec, strategy_name, args.spp)
         total += seconds
         print(f"{args.label} {scene_name:10s} {profile_spec:16s} {strategy_name:28s} {seconds:6.2f} s  ray {ray:5.2f}",
