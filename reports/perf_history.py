@@ -22,6 +22,17 @@ history is trusted less: at alpha = 1%, 8.0σ for one session at n = 3, 3.0σ at
 With fewer than ``min_history`` sessions of history the change against the
 previous session is reported and nothing fails.
 
+A calibrated series is no steadier than the calibration itself: when the
+machine's load slows some kinds of work more than others (a shared host, from
+one hour to the next), dividing by the calibration time leaves that difference
+in. Its size is measured in every session by the calibration's own two kernels:
+if each kind of work drifts by an independent factor of spread σ_w, the log
+ratio of the two kernels spreads by √2·σ_w and a benchmark over their geometric
+mean by √(3/2)·σ_w. The spread of a calibrated series is therefore taken as at
+least √(3/4) times the spread (1.4826·MAD) of that log ratio over the judged
+sessions (`split_spread`), which depends on numpy and embreex only, never on
+this project's code.
+
 Calibrated and in-run ratios can fail the night; an absolute time only where its
 benchmark has no calibrated ratio (the calibration workload missing from the
 sessions): on a shared machine an absolute step cannot be told from a busy night.
@@ -37,7 +48,7 @@ import numpy as np
 from scipy import stats
 
 from reports.benchmarks import load_benchmark_files
-from reports.perf_series import CALIBRATION, history_docs, session_label, session_series
+from reports.perf_series import CALIBRATION, calibration_split, history_docs, session_label, session_series
 
 FAILING_RULES = ("calibrated", "in-run ratio")
 
@@ -56,6 +67,12 @@ class Rule:
         """The prediction bound for the mean of ``k`` sessions, from ``n`` of history, in units of σ."""
         return float(stats.t.ppf(1 - self.alpha, n - 1)) * math.sqrt(1 / k + 1 / n)
 
+    @staticmethod
+    def _split_words(entry: "PerfEntry") -> str:
+        if entry.least_spread > 0 and entry.spread == entry.least_spread:
+            return ", the least a calibrated series gets: the calibration's own two kernels split that much"
+        return ""
+
     def describe(self, entry: "PerfEntry") -> str:
         """The rule's words for one judged series, with its numbers."""
         if entry.verdict == "not in the latest session":
@@ -66,7 +83,7 @@ class Rule:
         return (f"each of the last {self.persist} sessions > +{math.expm1(entry.persist_threshold):.1%} above the "
                 f"median of the {entry.history} before them (≥ {self.min_effect:.0%} and the {1 - self.alpha:.0%} "
                 f"prediction bound for a mean of {self.persist}: {self.bound(entry.history, self.persist):.2f}σ, "
-                f"σ = {entry.spread:.1%} between sessions); one session is slower beyond "
+                f"σ = {entry.spread:.1%} between sessions{self._split_words(entry)}); one session is slower beyond "
                 f"+{math.expm1(entry.threshold):.1%} ({self.bound(entry.history):.2f}σ)")
 
 
@@ -79,7 +96,8 @@ class PerfEntry:
     values: list[float]         # one per session, NaN where the session lacks it
     sessions: list[str]
     level: float = math.nan     # median of the history
-    spread: float = math.nan    # σ of the history's log values
+    spread: float = math.nan    # σ of the history's log values (at least `least_spread`)
+    least_spread: float = 0.0   # the calibration's own split (`split_spread`), for a calibrated series
     threshold: float = math.nan  # log step that makes one session slower
     persist_threshold: float = math.nan  # log step each of the last `persist` sessions must pass to fail
     history: int = 0            # sessions in the history
@@ -93,8 +111,21 @@ class PerfEntry:
         return self.verdict == "regression" and self.can_fail
 
 
-def judge(values: list[float], rule: Rule = Rule()) -> dict:
-    """The step rule on one series (oldest first, NaN = absent): level, spread, both thresholds, verdict."""
+SPLIT_TO_CALIBRATED = math.sqrt(0.75)  # a calibrated series' spread per spread of the kernels' log ratio
+
+
+def split_spread(docs: list[dict]) -> float:
+    """`SPLIT_TO_CALIBRATED` × 1.4826·MAD of the calibration kernels' log ratio (`calibration_split`) over
+    the sessions `docs`: the least spread of a calibrated series (module docstring); 0 with fewer than 3."""
+    splits = np.asarray([x for x in map(calibration_split, docs) if x is not None])
+    if len(splits) < 3:
+        return 0.0
+    return SPLIT_TO_CALIBRATED * 1.4826 * float(np.median(np.abs(splits - np.median(splits))))
+
+
+def judge(values: list[float], rule: Rule = Rule(), least_spread: float = 0.0) -> dict:
+    """The step rule on one series (oldest first, NaN = absent): level, spread (at least `least_spread`),
+    both thresholds, verdict."""
     if not values or not (values[-1] > 0 and math.isfinite(values[-1])):
         return {"verdict": "not in the latest session"}
     y = np.log(np.asarray([v for v in values if v > 0 and math.isfinite(v)], dtype=float))
@@ -103,7 +134,7 @@ def judge(values: list[float], rule: Rule = Rule()) -> dict:
         change = math.expm1(y[-1] - y[-2]) if len(y) >= 2 else math.nan
         return {"verdict": "no history", "change": change, "history": len(history)}
     level = float(np.median(history))
-    spread = 1.4826 * float(np.median(np.abs(history - level)))
+    spread = max(1.4826 * float(np.median(np.abs(history - level))), least_spread)
     floor = math.log1p(rule.min_effect)
     threshold = max(floor, rule.bound(len(history)) * spread)
     persist_threshold = max(floor, rule.bound(len(history), rule.persist) * spread)
@@ -111,7 +142,8 @@ def judge(values: list[float], rule: Rule = Rule()) -> dict:
     persistent = bool(np.all(step > persist_threshold))
     verdict = ("regression" if persistent else "slower" if step[-1] > threshold else
                "faster" if step[-1] < -threshold else "unchanged")
-    return {"verdict": verdict, "level": math.exp(level), "spread": spread, "threshold": threshold,
+    return {"verdict": verdict, "level": math.exp(level), "spread": spread, "least_spread": least_spread,
+            "threshold": threshold,
             "persist_threshold": persist_threshold, "history": len(history), "change": math.expm1(step[-1])}
 
 
@@ -121,11 +153,12 @@ def judge_sessions(docs: list[dict], rule: Rule = Rule()) -> list[PerfEntry]:
     labels = [session_label(d) for d in docs]
     series = session_series(docs)
     calibrated = {name for name, r, _ in series if r == "calibrated"}
+    least = split_spread(docs)
     out = []
     for name, kind, values in series:
         entry = PerfEntry(subject=name, rule=kind, values=values, sessions=labels,
                           can_fail=kind in FAILING_RULES or (name not in calibrated and CALIBRATION not in name))
-        for key, value in judge(values, rule).items():
+        for key, value in judge(values, rule, least if kind == "calibrated" else 0.0).items():
             setattr(entry, key, value)
         entry.text = rule.describe(entry)
         out.append(entry)

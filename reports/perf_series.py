@@ -45,6 +45,13 @@ def calibration_time(doc: dict) -> float | None:
     return float(np.exp(np.mean(np.log(values)))) if len(values) == 2 else None
 
 
+def calibration_split(doc: dict) -> float | None:
+    """The log of the ratio of the session's two calibration medians (Embree batch over numpy kernel):
+    how differently that session's machine slowed two kinds of work (None unless it ran both)."""
+    values = [v for k, v in sorted(medians(doc).items()) if CALIBRATION in k]
+    return float(math.log(values[0] / values[1])) if len(values) == 2 else None
+
+
 def in_run_ratios(doc: dict) -> dict[str, float]:
     """The cost ratios the benchmarks measure within the session (`MEDIAN_RATIOS`, `INVERSE_EXTRA`)."""
     by_short = {_short(k): v for k, v in medians(doc).items()}

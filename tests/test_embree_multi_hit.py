@@ -7,8 +7,9 @@ goes wrong: exactly through shared edges and vertices (missed or duplicated
 hits), at grazing angles (self-hits of the triangle just left), and over
 many random lines (missed hits anywhere). They test the re-casts themselves,
 with the convexity rule that stops a segment at its last possible crossing
-switched off (it would hide an extra hit); the last test holds that rule to
-skipping only casts that find nothing.
+switched off (it would hide an extra hit); the last two hold that rule to
+skipping only casts that find nothing, and to sending every segment a slip
+left with the wrong parity to the parity check.
 """
 
 from __future__ import annotations

@@ -61,6 +61,29 @@ def test_a_slowdown_fails_only_when_it_persists():
     assert fails(first + [session(8, fast=1.3)], Rule(persist=3)) == []
 
 
+SPLIT = [1.0, 1.25, 0.85, 1.15, 0.9, 1.2, 0.95, 1.1, 1.0, 1.2]  # numpy kernel / Embree batch per session
+
+
+def split_session(day: int, split: float, fast: float) -> dict:
+    """A session whose load slowed the calibration's numpy kernel `split` times more than its Embree
+    batch, and the fast path `fast` times more than their geometric mean."""
+    medians = {CAL[0]: 0.01 * math.sqrt(split), CAL[1]: 0.02 / math.sqrt(split), FAST: 0.015 * fast}
+    return {"datetime": f"2026-12-{day:02d}T03:00:00", "commit_info": {"id": f"c{day}"},
+            "benchmarks": [{"fullname": k, "stats": {"median": v}} for k, v in medians.items()]}
+
+
+@pytest.mark.parametrize("split, step, failed", [(SPLIT, 1.3, False), (SPLIT, 2.0, True),
+                                                 ([1.0] * 10, 1.3, True)])
+def test_a_calibrated_series_is_no_steadier_than_the_calibrations_own_two_kernels(split, step, failed):
+    """Ten sessions whose load splits the calibration's two kernels by up to ±25% (σ of their log ratio
+    about 15%): a calibrated step of 30% in the last two, which that much machine can make, fails
+    nothing, where the same step on a machine that slows both kernels alike (split 1) fails the night;
+    a 2× step fails either way. Catches: a calibrated series trusted to a ±3% history on a machine that
+    does not slow all work alike (the nightly of 2026-12-21 failed on an unchanged reference render)."""
+    docs = [split_session(i + 1, split[i], NOISE[i % len(NOISE)] * (step if i >= 8 else 1.0)) for i in range(10)]
+    assert fails(docs) == ([f"{FAST} (calibrated)"] if failed else [])
+
+
 def test_without_history_changes_are_reported_never_failed():
     """Four sessions leave two before the last two (fewer than `min_history` = 3): a 2× slowdown in
     the last two is reported as a change against the previous session, and nothing fails."""
