@@ -65,7 +65,7 @@ UNKNOWN = -1  # crossings left of a segment whose ends are not both certain: cas
 def _inside(x, y, z, kind, a, b, sure_gap):
     """Inside the solid (sphere: centre a, radius b[0]; box: corners a, b), and whether that is certain."""
     if kind == 0:
-        dx, dy, dz = x - a[0], y - a[1], z - a[2]  # products, not ** 2: numba's power here costs ~15 ns
+        dx, dy, dz = x - a[0], y - a[1], z - a[2]
         gap = np.sqrt(dx * dx + dy * dy + dz * dz) - b[0]
     else:
         gap = max(a[0] - x, x - b[0], a[1] - y, y - b[1], a[2] - z, z - b[2])
@@ -76,6 +76,7 @@ def _inside(x, y, z, kind, a, b, sure_gap):
 def _ends(origins, directions, lengths, i, kind, a, b, sure_gap):
     """`_inside` of the start and of the end of segment i: (in_start, sure_start, in_end, sure_end)."""
     x, y, z, t = origins[i, 0], origins[i, 1], origins[i, 2], lengths[i]
+    # the far end first: passed as expressions to the inlined `_inside`, it ran 3-5x slower
     ex, ey, ez = x + t * directions[i, 0], y + t * directions[i, 1], z + t * directions[i, 2]
     in_a, sure_a = _inside(x, y, z, kind, a, b, sure_gap)
     in_b, sure_b = _inside(ex, ey, ez, kind, a, b, sure_gap)
@@ -256,7 +257,7 @@ def _advance(t, prim, o32, d32, end, previous, ids, left, entering, normals, off
         for j in range(3):
             x[j] = np.float64(o32[i, j]) + np.float64(t[i]) * np.float64(d32[i, j])
             step = x[j] - previous[i, j]
-            gap2 += step * step
+            gap2 += step * step  # not step ** 2: numba's power cost ~6 ns per ray here
             facing += normals[f, j] * np.float64(d32[i, j])
         remaining_crossings, enters = left[i], entering[i]
         if not gap2 < duplicate2:  # NaN (no previous crossing) is fresh
@@ -315,7 +316,8 @@ def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths
     o32, d32, end, previous, tfar, ids, left, entering = _begin(origins, directions, lengths, scene.origin,
                                                                 *_convex_solid(scene))
     duplicate2 = (DUPLICATE_OFFSETS * scene.offset) ** 2
-    rays, points, prims, suspects = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, np.int32)], []
+    rays, points, prims = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, np.int32)]
+    suspects = [np.zeros(0, np.int64)]
     casts = rounds = 0
     while ids.size:
         if rounds == MAX_ROUNDS:
@@ -330,4 +332,4 @@ def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths
         suspects.append(done)
         o32, d32, end, previous, tfar, ids, left, entering = live
     ray, pts, prim = _by_segment(np.concatenate(rays), np.concatenate(points), np.concatenate(prims), n)
-    return ray, pts + scene.origin, prim, casts, np.sort(np.concatenate(suspects or [np.zeros(0, np.int64)]))
+    return ray, pts + scene.origin, prim, casts, np.sort(np.concatenate(suspects))

@@ -118,9 +118,12 @@ def split_spread(docs: list[dict]) -> float:
     """`SPLIT_TO_CALIBRATED` × 1.4826·MAD of the calibration kernels' log ratio (`calibration_split`) over
     the sessions `docs`: the least spread of a calibrated series (module docstring); 0 with fewer than 3."""
     splits = np.asarray([x for x in map(calibration_split, docs) if x is not None])
-    if len(splits) < 3:
-        return 0.0
-    return SPLIT_TO_CALIBRATED * 1.4826 * float(np.median(np.abs(splits - np.median(splits))))
+    return SPLIT_TO_CALIBRATED * _mad_sigma(splits) if len(splits) >= 3 else 0.0
+
+
+def _mad_sigma(y: np.ndarray) -> float:
+    """1.4826 · MAD: the normal σ of `y`, robust to an outlying session."""
+    return 1.4826 * float(np.median(np.abs(y - np.median(y))))
 
 
 def judge(values: list[float], rule: Rule = Rule(), least_spread: float = 0.0) -> dict:
@@ -134,7 +137,7 @@ def judge(values: list[float], rule: Rule = Rule(), least_spread: float = 0.0) -
         change = math.expm1(y[-1] - y[-2]) if len(y) >= 2 else math.nan
         return {"verdict": "no history", "change": change, "history": len(history)}
     level = float(np.median(history))
-    spread = max(1.4826 * float(np.median(np.abs(history - level))), least_spread)
+    spread = max(_mad_sigma(history), least_spread)
     floor = math.log1p(rule.min_effect)
     threshold = max(floor, rule.bound(len(history)) * spread)
     persist_threshold = max(floor, rule.bound(len(history), rule.persist) * spread)
@@ -143,8 +146,8 @@ def judge(values: list[float], rule: Rule = Rule(), least_spread: float = 0.0) -
     verdict = ("regression" if persistent else "slower" if step[-1] > threshold else
                "faster" if step[-1] < -threshold else "unchanged")
     return {"verdict": verdict, "level": math.exp(level), "spread": spread, "least_spread": least_spread,
-            "threshold": threshold,
-            "persist_threshold": persist_threshold, "history": len(history), "change": math.expm1(step[-1])}
+            "threshold": threshold, "persist_threshold": persist_threshold, "history": len(history),
+            "change": math.expm1(step[-1])}
 
 
 def judge_sessions(docs: list[dict], rule: Rule = Rule()) -> list[PerfEntry]:

@@ -79,7 +79,9 @@ def test_a_calibrated_series_is_no_steadier_than_the_calibrations_own_two_kernel
     about 15%): a calibrated step of 30% in the last two, which that much machine can make, fails
     nothing, where the same step on a machine that slows both kernels alike (split 1) fails the night;
     a 2× step fails either way. Catches: a calibrated series trusted to a ±3% history on a machine that
-    does not slow all work alike (the nightly of 2026-12-21 failed on an unchanged reference render)."""
+    does not slow all work alike (the nightly of 2026-12-21 failed on an unchanged reference render).
+    The rule's rates with this floor, on 26 real sessions (`tests/benchmarks/test_perf_rates.py`):
+    0 of 11 null nights failed, 10 of 10 pairs of 1.3x-slower sessions failed (docs/report.md)."""
     docs = [split_session(i + 1, split[i], NOISE[i % len(NOISE)] * (step if i >= 8 else 1.0)) for i in range(10)]
     assert fails(docs) == ([f"{FAST} (calibrated)"] if failed else [])
 

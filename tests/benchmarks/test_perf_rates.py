@@ -15,7 +15,8 @@ def test_false_alarm_rate_and_power(benchmark, tmp_path):
     judged by the persistence rule: at least 9 in 10 must pass. 11 sessions with the fast path made
     1.3× costlier (switch `BSSRDF_BENCH_SLOWDOWN`), judged after the nulls: at least 9 in 10 of the
     10 pairs of consecutive ones must fail the night. Measured (docs/report.md), three confirmation
-    runs: 0 of 11 null nights failed in each, 9, 10 and 10 of 10 slowed pairs. Single sessions marked
+    runs: 0 of 11 null nights failed in each, 9, 10 and 10 of 10 slowed pairs; with the calibration's
+    split as the floor of a calibrated series' σ (2026-12-21), 0 of 11 and 10 of 10. Single sessions marked
     `slower` (shown, never failed) are counted in ``extra_info`` only."""
     if benchmark.disabled:
         pytest.skip("runs 26 benchmark sessions: only where benchmarks are timed (make bench)")
