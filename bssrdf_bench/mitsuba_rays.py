@@ -123,7 +123,7 @@ def main(variant: str, path: str, threads: int, repeats: int = 5) -> dict:
                      query=query)
     segments = (data["origins"], data["directions"], data["lengths"])
     embree = build_ray_scene([mesh], np.zeros(3))
-    ray, _, _, casts = probe_hits(scene, *segments)  # compiles Mitsuba's kernels (and numba's)
+    ray, *_, casts = probe_hits(scene, *segments)  # compiles Mitsuba's kernels (and numba's)
     seconds = {"mitsuba": np.inf, "embreex": np.inf}
     with ThreadPoolExecutor(threads) as pool:
         for _ in range(repeats):

@@ -71,11 +71,11 @@ def embree_throughput(ctx, origins, directions, lengths, threads: int, repeats: 
     with ThreadPoolExecutor(threads) as pool:
         probe_hits(ctx.object, origins[:1024], directions[:1024], lengths[:1024], pool)  # compiles the loop
         seconds, out = _best(lambda: probe_hits(ctx.object, origins, directions, lengths, pool), repeats)
-    casts = out[3]
+    casts = out.casts
     o32, d32, t32 = to_local(ctx.object, origins), directions.astype(np.float32), lengths.astype(np.float32)
     with ThreadPoolExecutor(threads) as pool:
         query, _ = _best(lambda: intersect(ctx.object, o32, d32, t32, pool), repeats)
-    return {"casts": casts, "crossings": len(out[0]), "seconds": seconds, "mrays_per_s": casts / seconds / 1e6,
+    return {"casts": casts, "crossings": len(out.ray), "seconds": seconds, "mrays_per_s": casts / seconds / 1e6,
             "query_rays": len(origins), "query_seconds": query, "query_mrays_per_s": len(origins) / query / 1e6}
 
 

@@ -66,11 +66,10 @@ def _spec_values(ctx, strategy, P, frames, u, rng):
     profile = ctx.profile
     n = len(P)
     probes = sample_probes(profile, strategy, P, frames, u)
-    ray, x, prim, casts = probe_hits(ctx.object, probes.start, probes.axis, probes.length)
+    ray, x, _, normal, casts = probe_hits(ctx.object, probes.start, probes.axis, probes.length)
     kept, weight = select_hits(ray, n, strategy.hits, rng)
-    if strategy.hits != "all":
-        ray, x, prim = ray[kept], np.take(x, kept, axis=0), prim[kept]
-    normal = np.take(ctx.object.normals, prim, axis=0)  # take: 3-5x faster than x[i] on rows
+    if strategy.hits != "all":  # take: 3-5x faster than x[i] on rows
+        ray, x, normal = ray[kept], np.take(x, kept, axis=0), np.take(normal, kept, axis=0)
     E, shadow_rays = irradiance(ctx.shadow, ctx.scene.lights, x, normal)
     d, r, cos = density.hit_geometry(frames, P, ray, x, normal)
     if strategy.baseline:

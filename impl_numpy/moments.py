@@ -83,7 +83,7 @@ class PixelMoments(Moments):
         super().__init__(len(pixel))
         self.pixel, self.spp = np.asarray(pixel, dtype=np.int64), int(spp)
         self.batch_sums = np.zeros((len(pixel), BATCHES, 3))
-        self.largest = np.full((len(pixel), PER_PIXEL), -np.inf)  # each pixel's largest sample sizes
+        self.largest = np.full((len(pixel), PER_PIXEL), -np.inf)  # each pixel's largest sample sizes: min-heaps
 
     def add(self, values: np.ndarray) -> None:
         """Merge the next ``s`` samples of every pixel, ``values`` (m, s, 3)."""
@@ -98,53 +98,55 @@ class PixelMoments(Moments):
         return np.where(counts > 0, self.batch_sums / np.maximum(counts, 1), 0.0)
 
 
-@njit(cache=True, nogil=True)
-def _smallest(kept):
-    """Index of the first smallest entry of `kept`."""
-    low = 0
-    for j in range(1, len(kept)):
-        if kept[j] < kept[low]:
-            low = j
-    return low
+@njit(cache=True, nogil=True, inline="always")
+def _replace_smallest(heap, i, size):
+    """Put `size` in place of the smallest of row i of `heap`, each row a binary min-heap (the smallest
+    at column 0): a sift-down of log2(PER_PIXEL) steps, where a scan for the new smallest cost ~8 ns
+    per sample on the sphere. Only the row's set of values is read (`bssrdf_api.tail`)."""
+    m, j = heap.shape[1], 0
+    while 2 * j + 1 < m:
+        child = 2 * j + 1
+        if child + 1 < m and heap[i, child + 1] < heap[i, child]:
+            child += 1
+        if not heap[i, child] < size:
+            break
+        heap[i, j] = heap[i, child]
+        j = child
+    heap[i, j] = size
 
 
 @njit(cache=True, nogil=True)
 def _accumulate(values, count, pixel, spp, mean, m2, m3, cross, batch_sums, largest):
     """`PixelMoments.add` in one pass, in place: per pixel, the batch's own mean, M2, M3 and cross M2
     merged as in `Moments.merge`, its samples added to their batches and their sizes (channel sums) to
-    the pixel's `PER_PIXEL` largest (the smallest kept is replaced). The batch rule is
+    the pixel's `PER_PIXEL` largest (`_replace_smallest`). The batch rule is
     `bssrdf_api.batches.batch_of`'s, inline: calling it per batch cost 3-5% of the corner's CPU
-    (0.35 against 0.33-0.34 us); tests/test_batches.py holds the two to the same batch means."""
+    (0.35 against 0.33-0.34 us); tests/test_batches.py holds the two to the same batch means.
+    Sums are scalars, not 3-arrays, which LLVM must assume alias the outputs (~3 ns per sample)."""
     m, s = values.shape[0], values.shape[1]
     total = count + s
     weight = count * s / total
-    own, acc2, acc3, pair = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for i in range(m):
-        low = _smallest(largest[i])
-        own[:] = 0.0
+        o0 = o1 = o2 = 0.0
         for k in range(s):
             sample = count + k
             b = (sample * BATCHES) // spp if spp >= BATCHES else (pixel[i] * spp + sample) % BATCHES
-            size = values[i, k, 0] + values[i, k, 1] + values[i, k, 2]
-            for c in range(3):
-                batch_sums[i, b, c] += values[i, k, c]
-                own[c] += values[i, k, c]
-            if size > largest[i, low]:
-                largest[i, low] = size
-                low = _smallest(largest[i])
-        own /= s
-        acc2[:], acc3[:], pair[:] = 0.0, 0.0, 0.0
+            v0, v1, v2 = values[i, k, 0], values[i, k, 1], values[i, k, 2]
+            batch_sums[i, b, 0] += v0
+            batch_sums[i, b, 1] += v1
+            batch_sums[i, b, 2] += v2
+            o0, o1, o2 = o0 + v0, o1 + v1, o2 + v2
+            size = v0 + v1 + v2
+            if size > largest[i, 0]:
+                _replace_smallest(largest, i, size)
+        own = (o0 / s, o1 / s, o2 / s)
+        p0 = p1 = p2 = a0 = a1 = a2 = c0 = c1 = c2 = 0.0
         for k in range(s):
             d0, d1, d2 = values[i, k, 0] - own[0], values[i, k, 1] - own[1], values[i, k, 2] - own[2]
-            pair[0] += d0 * d1  # PAIRS: RG, RB, GB
-            pair[1] += d0 * d2
-            pair[2] += d1 * d2
-            acc2[0] += d0 * d0
-            acc2[1] += d1 * d1
-            acc2[2] += d2 * d2
-            acc3[0] += d0 * d0 * d0
-            acc3[1] += d1 * d1 * d1
-            acc3[2] += d2 * d2 * d2
+            p0, p1, p2 = p0 + d0 * d1, p1 + d0 * d2, p2 + d1 * d2  # PAIRS: RG, RB, GB
+            a0, a1, a2 = a0 + d0 * d0, a1 + d1 * d1, a2 + d2 * d2
+            c0, c1, c2 = c0 + d0 * d0 * d0, c1 + d1 * d1 * d1, c2 + d2 * d2 * d2
+        pair, acc2, acc3 = (p0, p1, p2), (a0, a1, a2), (c0, c1, c2)
         for c in range(3):
             delta = own[c] - mean[i, c]
             x, y = (0, 0, 1)[c], (1, 2, 2)[c]

@@ -46,6 +46,7 @@ on by one compiled loop (numba, `_advance`); the parity check is another.
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -138,6 +139,20 @@ def _convex_solid(scene: RayScene):
     return kind, a, b, max(sure_gap, CERTAIN_OFFSETS * scene.offset)
 
 
+class Crossings(NamedTuple):
+    """The crossings of a batch of probe segments with a scene (`probe_hits`)."""
+
+    ray: np.ndarray      # (h,) int64: the segment of every crossing, in increasing order
+    points: np.ndarray   # (h, 3) float64: crossing points, world coordinates, in order along each segment
+    prim: np.ndarray     # (h,) int32: the face crossed (into `RayScene.normals`)
+    normals: np.ndarray  # (h, 3) float64: its outward unit normal, `RayScene.normals[prim]`
+    casts: int           # rays cast, re-casts included
+
+
+def _no_crossings() -> Crossings:
+    return Crossings(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0, np.int32), np.zeros((0, 3)), 0)
+
+
 def _sideways(directions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     v = rng.normal(size=directions.shape)
     v -= np.einsum("ij,ij->i", v, directions)[:, None] * directions
@@ -160,43 +175,36 @@ def probe_hits(scene: RayScene, origins: np.ndarray, directions: np.ndarray, len
 
     Returns
     -------
-    ray : ndarray (h,) int
-        The segment of every crossing, in increasing order.
-    points : ndarray (h, 3) float64
-        Crossing points, world coordinates, in order along each segment.
-    prim : ndarray (h,) int
-        Face index of every crossing (into ``scene.normals``).
-    casts : int
-        Rays cast, re-casts included.
+    Crossings
+        Every crossing, grouped by segment in increasing order, in order along each segment.
     """
     if pool is not None and len(origins) > CHUNK:
         starts = range(0, len(origins), CHUNK)
         parts = list(pool.map(lambda i: probe_hits(scene, origins[i:i + CHUNK], directions[i:i + CHUNK],
                                                    lengths[i:i + CHUNK]), starts))
-        return (np.concatenate([p[0] + i for p, i in zip(parts, starts)]), np.concatenate([p[1] for p in parts]),
-                np.concatenate([p[2] for p in parts]), sum(p[3] for p in parts))
+        return Crossings(np.concatenate([p.ray + i for p, i in zip(parts, starts)]),
+                         *(np.concatenate([p[k] for p in parts]) for k in (1, 2, 3)), sum(p.casts for p in parts))
     origins, directions, lengths = (np.ascontiguousarray(a, dtype=np.float64) for a in (origins, directions, lengths))
-    ray, points, prim, casts, suspects = _cross(scene, origins, directions, lengths)
+    hits, suspects = _cross(scene, origins, directions, lengths)
     if scene.closed is None:
-        return ray, points, prim, casts
+        return hits
     rng = None
     for _ in range(PARITY_RETRIES):
-        bad = _wrong_parity(scene.closed, origins, directions, lengths, ray, suspects)
+        bad = _wrong_parity(scene.closed, origins, directions, lengths, hits.ray, suspects)
         if bad.size == 0:
             break
         rng = rng or np.random.default_rng(len(origins))  # deterministic nudges (made only when needed)
         nudged = origins[bad] + NUDGE_OFFSETS * scene.offset * _sideways(directions[bad], rng)
-        r2, p2, f2, c2, s2 = _cross(scene, nudged, directions[bad], lengths[bad])
+        again, s2 = _cross(scene, nudged, directions[bad], lengths[bad])
         suspects = bad[s2]
-        keep = ~np.isin(ray, bad)
-        ray = np.concatenate([ray[keep], bad[r2]])
-        points = np.concatenate([points[keep], p2])
-        prim = np.concatenate([prim[keep], f2])
+        keep = ~np.isin(hits.ray, bad)
+        ray = np.concatenate([hits.ray[keep], bad[again.ray]])
         order = np.argsort(ray, kind="stable")
-        ray, points, prim, casts = ray[order], points[order], prim[order], casts + c2
+        hits = Crossings(ray[order], *(np.concatenate([a[keep], b])[order] for a, b in zip(hits[1:4], again[1:4])),
+                         hits.casts + again.casts)
         origins = origins.copy()
         origins[bad] = nudged
-    return ray, points, prim, casts
+    return hits
 
 
 @njit(cache=True, nogil=True)
@@ -228,6 +236,20 @@ def _begin(origins, directions, lengths, local, kind, a, b, sure_gap):
 
 
 @njit(cache=True, nogil=True)
+def _face_normals(prim, normals):
+    """The normals of the hit faces (rows of misses left unset), gathered in a loop of their own: the
+    faces a batch hits are scattered over megabytes, and this short loop keeps many of their cache
+    misses in flight at once, where inside `_advance`'s long body they ran one by one (~28 ns per ray
+    on the sphere's 297,680 faces)."""
+    out = np.empty((len(prim), 3))
+    for i in range(len(prim)):
+        f = prim[i]
+        if f >= 0:
+            out[i, 0], out[i, 1], out[i, 2] = normals[f, 0], normals[f, 1], normals[f, 2]
+    return out
+
+
+@njit(cache=True, nogil=True)
 def _advance(t, prim, o32, d32, end, previous, ids, left, entering, normals, offset, duplicate2):
     """Record the crossings of one Embree pass and re-cast from the far side of each hit face.
 
@@ -235,16 +257,17 @@ def _advance(t, prim, o32, d32, end, previous, ids, left, entering, normals, off
     (module docstring). A ray whose crossings `left` reach 0 is done; a fresh crossing that does
     not enter where the ray is `entering` (or leave where it is not) turns the rule off for that
     ray (`UNKNOWN`: cast until it misses, then the parity check). Returns the fresh crossings
-    (segment, local point, face), the rays still short of their ends, compacted, and the segments of
-    the rays done with an odd count of crossings left (`UNKNOWN` included): the parity check's
-    suspects.
+    (segment, local point, face, face normal), the rays still short of their ends, compacted, and
+    the segments of the rays done with an odd count of crossings left (`UNKNOWN` included): the
+    parity check's suspects. Coordinates are scalars, not 3-arrays, which LLVM must assume alias
+    the outputs (~5 ns per ray).
     """
     n = len(ids)
-    hit_ray, hit_x, hit_prim = np.empty(n, np.int64), np.empty((n, 3)), np.empty(n, np.int32)
+    face_n = _face_normals(prim, normals)
+    hit_ray, hit_x, hit_prim, hit_n = np.empty(n, np.int64), np.empty((n, 3)), np.empty(n, np.int32), np.empty((n, 3))
     n_o32, n_d32, n_tfar = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
     n_end, n_prev, n_ids, n_left = np.empty((n, 3)), np.empty((n, 3)), np.empty(n, np.int64), np.empty(n, np.int64)
     n_entering, suspects = np.empty(n, np.bool_), np.empty(n, np.int64)
-    x, moved = np.empty(3), np.empty(3)
     h = m = q = 0
     for i in range(n):
         f = prim[i]
@@ -253,17 +276,18 @@ def _advance(t, prim, o32, d32, end, previous, ids, left, entering, normals, off
                 suspects[q] = ids[i]
                 q += 1
             continue
-        gap2, facing = 0.0, 0.0
-        for j in range(3):
-            x[j] = np.float64(o32[i, j]) + np.float64(t[i]) * np.float64(d32[i, j])
-            step = x[j] - previous[i, j]
-            gap2 += step * step  # not step ** 2: numba's power cost ~6 ns per ray here
-            facing += normals[f, j] * np.float64(d32[i, j])
+        ti = np.float64(t[i])
+        d0, d1, d2 = np.float64(d32[i, 0]), np.float64(d32[i, 1]), np.float64(d32[i, 2])
+        n0, n1, n2 = face_n[i, 0], face_n[i, 1], face_n[i, 2]
+        x0, x1, x2 = np.float64(o32[i, 0]) + ti * d0, np.float64(o32[i, 1]) + ti * d1, np.float64(o32[i, 2]) + ti * d2
+        s0, s1, s2 = x0 - previous[i, 0], x1 - previous[i, 1], x2 - previous[i, 2]
+        gap2 = s0 * s0 + s1 * s1 + s2 * s2  # products, not ** 2: numba's power cost ~6 ns per ray
+        facing = n0 * d0 + n1 * d1 + n2 * d2
         remaining_crossings, enters = left[i], entering[i]
         if not gap2 < duplicate2:  # NaN (no previous crossing) is fresh
             hit_ray[h], hit_prim[h] = ids[i], f
-            for j in range(3):
-                hit_x[h, j] = x[j]
+            hit_x[h, 0], hit_x[h, 1], hit_x[h, 2] = x0, x1, x2
+            hit_n[h, 0], hit_n[h, 1], hit_n[h, 2] = n0, n1, n2
             h += 1
             if remaining_crossings > 0:
                 if (facing < 0) != enters:
@@ -273,26 +297,26 @@ def _advance(t, prim, o32, d32, end, previous, ids, left, entering, normals, off
                     if remaining_crossings == 0:
                         continue
         side = -offset if facing < 0 else offset
-        remaining = 0.0
-        for j in range(3):
-            moved[j] = np.float32(x[j] + side * normals[f, j])
-            remaining += (end[i, j] - moved[j]) * np.float64(d32[i, j])
+        m0, m1, m2 = np.float32(x0 + side * n0), np.float32(x1 + side * n1), np.float32(x2 + side * n2)
+        e0, e1, e2 = end[i, 0], end[i, 1], end[i, 2]
+        remaining = (e0 - np.float64(m0)) * d0 + (e1 - np.float64(m1)) * d1 + (e2 - np.float64(m2)) * d2
         if remaining > 0:
-            for j in range(3):
-                n_o32[m, j], n_d32[m, j] = moved[j], d32[i, j]
-                n_end[m, j], n_prev[m, j] = end[i, j], x[j]
+            n_o32[m, 0], n_o32[m, 1], n_o32[m, 2] = m0, m1, m2
+            n_d32[m, 0], n_d32[m, 1], n_d32[m, 2] = d32[i, 0], d32[i, 1], d32[i, 2]
+            n_end[m, 0], n_end[m, 1], n_end[m, 2] = e0, e1, e2
+            n_prev[m, 0], n_prev[m, 1], n_prev[m, 2] = x0, x1, x2
             n_tfar[m], n_ids[m], n_left[m], n_entering[m] = remaining, ids[i], remaining_crossings, enters
             m += 1
         elif remaining_crossings % 2 != 0:
             suspects[q] = ids[i]
             q += 1
-    return ((hit_ray[:h], hit_x[:h], hit_prim[:h]),
+    return ((hit_ray[:h], hit_x[:h], hit_prim[:h], hit_n[:h]),
             (n_o32[:m], n_d32[:m], n_end[:m], n_prev[:m], n_tfar[:m], n_ids[:m], n_left[:m], n_entering[:m]),
             suspects[:q])
 
 
 @njit(cache=True, nogil=True)
-def _by_segment(rays, points, prims, n):
+def _by_segment(rays, points, prims, normals, n):
     """The rounds' crossings grouped by segment (a stable counting sort: rounds are in order along each
     segment), points moved back to world coordinates by the caller."""
     count = np.zeros(n + 1, np.int64)
@@ -304,20 +328,19 @@ def _by_segment(rays, points, prims, n):
     for i in range(len(rays)):
         order[count[rays[i]]] = i
         count[rays[i]] += 1
-    return rays[order], points[order], prims[order]
+    return rays[order], points[order], prims[order], normals[order]
 
 
 def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths: np.ndarray):
-    """One multi-hit pass: the crossings of every segment, ordered by segment then distance, and the
+    """One multi-hit pass: the `Crossings` of every segment, ordered by segment then distance, and the
     parity check's suspects (`_advance`), sorted."""
     n = len(origins)
     if n == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0, dtype=np.int32), 0, np.zeros(0, np.int64)
+        return _no_crossings(), np.zeros(0, np.int64)
     o32, d32, end, previous, tfar, ids, left, entering = _begin(origins, directions, lengths, scene.origin,
                                                                 *_convex_solid(scene))
     duplicate2 = (DUPLICATE_OFFSETS * scene.offset) ** 2
-    rays, points, prims = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, np.int32)]
-    suspects = [np.zeros(0, np.int64)]
+    rounds_hits, suspects = [_no_crossings()[:4]], [np.zeros(0, np.int64)]
     casts = rounds = 0
     while ids.size:
         if rounds == MAX_ROUNDS:
@@ -326,10 +349,8 @@ def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths
         t, prim = intersect(scene, o32, d32, tfar)
         hits, live, done = _advance(t, prim, o32, d32, end, previous, ids, left, entering, scene.normals,
                                     scene.offset, duplicate2)
-        rays.append(hits[0])
-        points.append(hits[1])
-        prims.append(hits[2])
+        rounds_hits.append(hits)
         suspects.append(done)
         o32, d32, end, previous, tfar, ids, left, entering = live
-    ray, pts, prim = _by_segment(np.concatenate(rays), np.concatenate(points), np.concatenate(prims), n)
-    return ray, pts + scene.origin, prim, casts, np.sort(np.concatenate(suspects))
+    ray, points, prim, normals = _by_segment(*(np.concatenate(field) for field in zip(*rounds_hits)), n)
+    return Crossings(ray, points + scene.origin, prim, normals, casts), np.sort(np.concatenate(suspects))

@@ -47,9 +47,9 @@ def peer_hits(ctx, peer: str, P: np.ndarray, frames: np.ndarray, rng: np.random.
     n = len(P)
     probes = module.sample_probes(ctx.profile, P, frames, rng)
     alive = np.nonzero(probes.alive)[0]
-    ray, x, prim, casts = probe_hits(ctx.object, probes.start[alive], probes.direction[alive],
-                                     probes.length[alive])
-    ray, normal = alive[ray], np.take(ctx.object.normals, prim, axis=0)  # take: 3-5x faster than x[i] on rows
+    ray, x, _, normal, casts = probe_hits(ctx.object, probes.start[alive], probes.direction[alive],
+                                          probes.length[alive])
+    ray = alive[ray]
     on = _surface(ctx.scene.object, normal)
     ray, x, normal = ray[on], np.compress(on, x, axis=0), np.compress(on, normal, axis=0)
     kept, weight = module.select(probes, ray, normal, n, rng)

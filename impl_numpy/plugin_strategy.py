@@ -70,8 +70,7 @@ def hook_values(ctx, hook, strategy, P: np.ndarray, frames: np.ndarray, rng: np.
     if start.shape != (n, 3) or direction.shape != (n, 3) or length.shape != (n,):
         raise ValueError(f"sample_probes returned start {start.shape}, direction {direction.shape}, "
                          f"length {length.shape} for {n} samples; expected ({n}, 3), ({n}, 3), ({n},)")
-    ray, x, prim, casts = probe_hits(ctx.object, start, direction, length)
-    normal = np.take(ctx.object.normals, prim, axis=0)
+    ray, x, _, normal, casts = probe_hits(ctx.object, start, direction, length)
     kept, weight = getattr(hook, "select", _all_hits)(strategy, ray, n, rng)
     ray, x, normal = ray[kept], x[kept], normal[kept]
     E, _ = irradiance(ctx.shadow, ctx.scene.lights, x, normal)

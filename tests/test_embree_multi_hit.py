@@ -50,7 +50,7 @@ def _crossings(mesh, through, direction, reach=4.0):
     """Crossing counts of segments through the points `through` along `direction` (both ways, length 2 reach)."""
     scene = build_ray_scene([mesh], CENTRE)
     direction = direction / np.linalg.norm(direction, axis=-1, keepdims=True)
-    ray, points, prim, _ = probe_hits(scene, through - reach * direction, direction, np.full(len(through), 2 * reach))
+    ray, points, *_ = probe_hits(scene, through - reach * direction, direction, np.full(len(through), 2 * reach))
     return np.bincount(ray, minlength=len(through)), ray, points
 
 
@@ -129,7 +129,7 @@ def test_segment_ends_are_respected():
     scene = build_ray_scene([mesh], CENTRE)
     start = np.tile(CENTRE + [0.01, 0.02, -1.0], (3, 1))
     up = np.tile([0.0, 0.0, 1.0], (3, 1))
-    ray, _, _, _ = probe_hits(scene, start, up, np.array([0.45, 0.55, 1.3]))
+    ray = probe_hits(scene, start, up, np.array([0.45, 0.55, 1.3])).ray
     assert np.bincount(ray, minlength=3).tolist() == [0, 1, 2]
 
 
@@ -189,7 +189,8 @@ def _edge_grazing_lines(mesh, rng, n=4000):
 def test_the_convexity_rule_skips_only_casts_that_find_nothing(make, monkeypatch):
     """Probe chords, lines through every edge and vertex, lines grazing a face or an edge: the same
     crossings (segment, point, face, bit for bit) with the rule as without, with fewer casts in every
-    set (the rule at work) and at least a quarter fewer on the chords."""
+    set (the rule at work) and at least a quarter fewer on the chords. Each crossing's normal is its
+    face's."""
     mesh = make()
     scene = build_ray_scene([mesh], CENTRE)
     rng = np.random.default_rng(11)
@@ -204,9 +205,10 @@ def test_the_convexity_rule_skips_only_casts_that_find_nothing(make, monkeypatch
         with monkeypatch.context() as m:
             m.setattr(multi_hit, "_convex_solid", _every_cast)
             without = probe_hits(scene, origins, directions, lengths)
-        for kept, every in zip(with_rule[:3], without[:3]):
+        for kept, every in zip(with_rule[:4], without[:4]):
             np.testing.assert_array_equal(kept, every, err_msg=name)
-        casts[name] = with_rule[3] / without[3]
+        np.testing.assert_array_equal(with_rule.normals, scene.normals[with_rule.prim], err_msg=name)
+        casts[name] = with_rule.casts / without.casts
     assert casts["chords"] <= 0.75 and max(casts.values()) < 1, f"casts with the rule / without: {casts}"
 
 
@@ -239,7 +241,8 @@ def test_every_slipped_crossing_reaches_the_parity_check_under_the_convexity_rul
     """Embree slipping through the first surface of every fifth segment (probe chords; on the box also
     lines ending half an offset past the top face, whose end the rule cannot vouch for): with the rule,
     which parity-checks only the segments done with an odd count of crossings left, no segment keeps a
-    wrong parity, where without the retries thousands do."""
+    wrong parity (and every re-cast crossing keeps its face's normal), where without the retries
+    thousands do."""
     mesh = make()
     scene = build_ray_scene([mesh], CENTRE)
     origins, directions, lengths = _probe_chords(mesh, np.random.default_rng(5), n=20_000)
@@ -253,9 +256,11 @@ def test_every_slipped_crossing_reaches_the_parity_check_under_the_convexity_rul
     o32 = np.ascontiguousarray(origins - scene.origin, dtype=np.float32)
     slippery = {row.tobytes() for row in o32[::5]}
     monkeypatch.setattr(multi_hit, "intersect", _slipping(multi_hit.intersect, slippery))
-    ray = probe_hits(scene, origins, directions, lengths)[0]
+    hits = probe_hits(scene, origins, directions, lengths)
+    ray = hits.ray
+    np.testing.assert_array_equal(hits.normals, scene.normals[hits.prim])
     assert _wrong_parity_anywhere(scene, mesh, origins, directions, lengths, ray).size == 0
     assert np.all(np.bincount(ray, minlength=len(origins))[20_000:] == 2)  # the lines past the top face
     monkeypatch.setattr(multi_hit, "PARITY_RETRIES", 0)
-    unmended = probe_hits(scene, origins, directions, lengths)[0]
+    unmended = probe_hits(scene, origins, directions, lengths).ray
     assert _wrong_parity_anywhere(scene, mesh, origins, directions, lengths, unmended).size > 1000

@@ -30,9 +30,11 @@ STRATEGIES = ["normal/mis/all", "mis-uniform/single/uniform-one", "mis-pbrt/mis/
 
 
 def image_hash(result) -> str:
-    """The first 16 hex digits of the SHA-256 of every array of a render and its warnings."""
+    """The first 16 hex digits of the SHA-256 of every array of a render (its tail of largest samples
+    included) and its warnings."""
     h = hashlib.sha256()
-    for a in (result.mean, result.var, result.cov, result.m3, result.batches, np.asarray(result.mask)):
+    for a in (result.mean, result.var, result.cov, result.m3, result.batches, np.asarray(result.mask),
+              result.tail, np.float64(result.max_sample_ratio)):
         h.update(np.ascontiguousarray(a).tobytes())
     h.update(repr(result.warnings).encode())
     return h.hexdigest()[:16]
