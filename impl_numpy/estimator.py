@@ -52,13 +52,10 @@ def sample_values(ctx, strategy, P: np.ndarray, frames: np.ndarray, rng: np.rand
         return SampleBatch(_per_sample(ray, contribution, n), casts, shadow_rays, zero)
     P, frames = np.ascontiguousarray(P, dtype=np.float64), np.ascontiguousarray(frames, dtype=np.float64)
     u = rng.random((n, 4))
-    values = np.empty((n, 3))
-    casts = shadow_rays = zero = 0
-    for lo in range(0, n, SUB_BATCH):
-        rows = slice(lo, lo + SUB_BATCH)
-        values[rows], c, s, z = _spec_values(ctx, strategy, P[rows], frames[rows], u[rows], rng)
-        casts, shadow_rays, zero = casts + c, shadow_rays + s, zero + z
-    return SampleBatch(values, casts, shadow_rays, zero)
+    pieces = [_spec_values(ctx, strategy, P[lo:lo + SUB_BATCH], frames[lo:lo + SUB_BATCH], u[lo:lo + SUB_BATCH], rng)
+              for lo in range(0, max(n, 1), SUB_BATCH)]  # n = 0: one empty piece
+    values = pieces[0][0] if len(pieces) == 1 else np.concatenate([p[0] for p in pieces])  # a render's batch: one
+    return SampleBatch(values, *(sum(p[k] for p in pieces) for k in (1, 2, 3)))
 
 
 def _spec_values(ctx, strategy, P, frames, u, rng):

@@ -250,26 +250,26 @@ def _face_normals(prim, normals):
 
 
 @njit(cache=True, nogil=True)
-def _advance(t, prim, o32, d32, end, previous, ids, left, entering, normals, offset, duplicate2):
+def _advance(t, prim, live, normals, offset, duplicate2, found, h, suspects, q):
     """Record the crossings of one Embree pass and re-cast from the far side of each hit face.
 
     A hit within sqrt(duplicate2) of the ray's previous crossing is that crossing again
     (module docstring). A ray whose crossings `left` reach 0 is done; a fresh crossing that does
     not enter where the ray is `entering` (or leave where it is not) turns the rule off for that
-    ray (`UNKNOWN`: cast until it misses, then the parity check). Returns the fresh crossings
-    (segment, local point, face, face normal), the rays still short of their ends, compacted, and
-    the segments of the rays done with an odd count of crossings left (`UNKNOWN` included): the
-    parity check's suspects. Coordinates are scalars, not 3-arrays, which LLVM must assume alias
-    the outputs (~5 ns per ray).
+    ray (`UNKNOWN`: cast until it misses, then the parity check). The fresh crossings (segment,
+    local point, face, face normal) go to rows h... of `found`, the segments of the rays done with
+    an odd count of crossings left (`UNKNOWN` included), the parity check's suspects, to rows q...
+    of `suspects`, and the rays still short of their ends are compacted to the first rows of
+    `live` (row m is written after row i >= m is read). Returns the rays still live, h and q.
+    Nothing is allocated but the normals: a round's new arrays, boxed, then the rounds concatenated,
+    cost ~40 us per batch (of ~170 us fixed cost at 16 samples on the sphere).
+    Coordinates are scalars, not 3-arrays, which LLVM must assume alias the outputs (~5 ns per ray).
     """
-    n = len(ids)
+    o32, d32, end, previous, tfar, ids, left, entering = live
+    hit_ray, hit_x, hit_prim, hit_n = found
     face_n = _face_normals(prim, normals)
-    hit_ray, hit_x, hit_prim, hit_n = np.empty(n, np.int64), np.empty((n, 3)), np.empty(n, np.int32), np.empty((n, 3))
-    n_o32, n_d32, n_tfar = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
-    n_end, n_prev, n_ids, n_left = np.empty((n, 3)), np.empty((n, 3)), np.empty(n, np.int64), np.empty(n, np.int64)
-    n_entering, suspects = np.empty(n, np.bool_), np.empty(n, np.int64)
-    h = m = q = 0
-    for i in range(n):
+    m = 0
+    for i in range(len(t)):
         f = prim[i]
         if f < 0:
             if left[i] % 2 != 0:
@@ -283,9 +283,9 @@ def _advance(t, prim, o32, d32, end, previous, ids, left, entering, normals, off
         s0, s1, s2 = x0 - previous[i, 0], x1 - previous[i, 1], x2 - previous[i, 2]
         gap2 = s0 * s0 + s1 * s1 + s2 * s2  # products, not ** 2: numba's power cost ~6 ns per ray
         facing = n0 * d0 + n1 * d1 + n2 * d2
-        remaining_crossings, enters = left[i], entering[i]
+        remaining_crossings, enters, segment = left[i], entering[i], ids[i]
         if not gap2 < duplicate2:  # NaN (no previous crossing) is fresh
-            hit_ray[h], hit_prim[h] = ids[i], f
+            hit_ray[h], hit_prim[h] = segment, f
             hit_x[h, 0], hit_x[h, 1], hit_x[h, 2] = x0, x1, x2
             hit_n[h, 0], hit_n[h, 1], hit_n[h, 2] = n0, n1, n2
             h += 1
@@ -301,34 +301,44 @@ def _advance(t, prim, o32, d32, end, previous, ids, left, entering, normals, off
         e0, e1, e2 = end[i, 0], end[i, 1], end[i, 2]
         remaining = (e0 - np.float64(m0)) * d0 + (e1 - np.float64(m1)) * d1 + (e2 - np.float64(m2)) * d2
         if remaining > 0:
-            n_o32[m, 0], n_o32[m, 1], n_o32[m, 2] = m0, m1, m2
-            n_d32[m, 0], n_d32[m, 1], n_d32[m, 2] = d32[i, 0], d32[i, 1], d32[i, 2]
-            n_end[m, 0], n_end[m, 1], n_end[m, 2] = e0, e1, e2
-            n_prev[m, 0], n_prev[m, 1], n_prev[m, 2] = x0, x1, x2
-            n_tfar[m], n_ids[m], n_left[m], n_entering[m] = remaining, ids[i], remaining_crossings, enters
+            o32[m, 0], o32[m, 1], o32[m, 2] = m0, m1, m2
+            d32[m, 0], d32[m, 1], d32[m, 2] = d32[i, 0], d32[i, 1], d32[i, 2]
+            end[m, 0], end[m, 1], end[m, 2] = e0, e1, e2
+            previous[m, 0], previous[m, 1], previous[m, 2] = x0, x1, x2
+            tfar[m], ids[m], left[m], entering[m] = remaining, segment, remaining_crossings, enters
             m += 1
         elif remaining_crossings % 2 != 0:
-            suspects[q] = ids[i]
+            suspects[q] = segment
             q += 1
-    return ((hit_ray[:h], hit_x[:h], hit_prim[:h], hit_n[:h]),
-            (n_o32[:m], n_d32[:m], n_end[:m], n_prev[:m], n_tfar[:m], n_ids[:m], n_left[:m], n_entering[:m]),
-            suspects[:q])
+    return m, h, q
 
 
 @njit(cache=True, nogil=True)
-def _by_segment(rays, points, prims, normals, n):
+def _by_segment(rays, points, prims, normals, n, origin):
     """The rounds' crossings grouped by segment (a stable counting sort: rounds are in order along each
-    segment), points moved back to world coordinates by the caller."""
+    segment), points moved back to world coordinates (+ `origin`)."""
     count = np.zeros(n + 1, np.int64)
-    for s in rays:
-        count[s + 1] += 1
-    for s in range(n):
-        count[s + 1] += count[s]
+    for i in range(len(rays)):
+        count[rays[i] + 1] += 1
+    for i in range(n):
+        count[i + 1] += count[i]
     order = np.empty(len(rays), np.int64)
     for i in range(len(rays)):
         order[count[rays[i]]] = i
         count[rays[i]] += 1
-    return rays[order], points[order], prims[order], normals[order]
+    world = np.empty((len(rays), 3))
+    for k in range(len(rays)):
+        i = order[k]
+        world[k, 0], world[k, 1], world[k, 2] = points[i, 0] + origin[0], points[i, 1] + origin[1], points[i, 2] + origin[2]
+    return rays[order], world, prims[order], normals[order]
+
+
+def _room(found, need: int):
+    """`found` (the crossing buffers), grown to at least `need` rows, the rows kept."""
+    if len(found[0]) >= need:
+        return found
+    size = max(need, 2 * len(found[0]))
+    return tuple(np.concatenate([a, np.empty((size - len(a),) + a.shape[1:], a.dtype)]) for a in found)
 
 
 def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths: np.ndarray):
@@ -337,20 +347,19 @@ def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths
     n = len(origins)
     if n == 0:
         return _no_crossings(), np.zeros(0, np.int64)
-    o32, d32, end, previous, tfar, ids, left, entering = _begin(origins, directions, lengths, scene.origin,
-                                                                *_convex_solid(scene))
     duplicate2 = (DUPLICATE_OFFSETS * scene.offset) ** 2
-    rounds_hits, suspects = [_no_crossings()[:4]], [np.zeros(0, np.int64)]
-    casts = rounds = 0
-    while ids.size:
+    live = list(_begin(origins, directions, lengths, scene.origin, *_convex_solid(scene)))
+    m = len(live[0])
+    found = (np.empty(2 * m, np.int64), np.empty((2 * m, 3)), np.empty(2 * m, np.int32), np.empty((2 * m, 3)))
+    suspects = np.empty(m, np.int64)  # a segment is done once
+    casts = rounds = h = q = 0
+    while m:
         if rounds == MAX_ROUNDS:
             raise RuntimeError(f"probe segments still crossing after {MAX_ROUNDS} re-casts")
-        rounds, casts = rounds + 1, casts + ids.size
-        t, prim = intersect(scene, o32, d32, tfar)
-        hits, live, done = _advance(t, prim, o32, d32, end, previous, ids, left, entering, scene.normals,
-                                    scene.offset, duplicate2)
-        rounds_hits.append(hits)
-        suspects.append(done)
-        o32, d32, end, previous, tfar, ids, left, entering = live
-    ray, points, prim, normals = _by_segment(*(np.concatenate(field) for field in zip(*rounds_hits)), n)
-    return Crossings(ray, points + scene.origin, prim, normals, casts), np.sort(np.concatenate(suspects))
+        rounds, casts = rounds + 1, casts + m
+        live = [a[:m] for a in live]
+        t, prim = intersect(scene, live[0], live[1], live[4])
+        found = _room(found, h + m)
+        m, h, q = _advance(t, prim, tuple(live), scene.normals, scene.offset, duplicate2, found, h, suspects, q)
+    ray, points, prim, normals = _by_segment(*(a[:h] for a in found), n, scene.origin)
+    return Crossings(ray, points, prim, normals, casts), np.sort(suspects[:q])

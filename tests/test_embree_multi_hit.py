@@ -133,6 +133,22 @@ def test_segment_ends_are_respected():
     assert np.bincount(ray, minlength=3).tolist() == [0, 1, 2]
 
 
+def test_nested_surfaces_give_every_crossing_in_order():
+    """Lines through the innermost of three nested boxes cross six faces: all six found, in order along
+    each line (more crossings than the first buffer holds: it grows)."""
+    boxes = [box_mesh(CENTRE - s, CENTRE + s) for s in (0.2, 0.3, 0.4)]
+    scene = build_ray_scene(boxes, CENTRE)
+    rng = np.random.default_rng(3)
+    through = CENTRE + rng.uniform(-0.15, 0.15, size=(5000, 3))
+    direction = rng.normal(size=(5000, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    start = through - 2.0 * direction
+    hits = probe_hits(scene, start, direction, np.full(len(through), 4.0))
+    assert np.all(np.bincount(hits.ray, minlength=len(through)) == 6)
+    distance = np.einsum("ij,ij->i", hits.points - start[hits.ray], direction[hits.ray]).reshape(-1, 6)
+    assert np.all(np.diff(distance, axis=1) > 0)
+
+
 def _probe_chords(mesh, rng, n=60_000, rm=0.3):
     """Segments as the estimator draws them: chords of the sphere of radius `rm` around points of the
     faces, along the face's normal or a tangent, at a uniform disk point (ends inside, outside, near
