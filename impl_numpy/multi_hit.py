@@ -329,7 +329,9 @@ def _by_segment(rays, points, prims, normals, n, origin):
     world = np.empty((len(rays), 3))
     for k in range(len(rays)):
         i = order[k]
-        world[k, 0], world[k, 1], world[k, 2] = points[i, 0] + origin[0], points[i, 1] + origin[1], points[i, 2] + origin[2]
+        world[k, 0] = points[i, 0] + origin[0]
+        world[k, 1] = points[i, 1] + origin[1]
+        world[k, 2] = points[i, 2] + origin[2]
     return rays[order], world, prims[order], normals[order]
 
 
