@@ -101,8 +101,9 @@ class PixelMoments(Moments):
 @njit(cache=True, nogil=True, inline="always")
 def _replace_smallest(heap, i, size):
     """Put `size` in place of the smallest of row i of `heap`, each row a binary min-heap (the smallest
-    at column 0): a sift-down of log2(PER_PIXEL) steps, where a scan for the new smallest cost ~8 ns
-    per sample on the sphere. Only the row's set of values is read (`bssrdf_api.tail`)."""
+    at column 0): a sift-down of log2(PER_PIXEL) steps instead of a scan for the new smallest
+    (`moments.add` with the scalar sums: 8.1-8.5 -> 6.6-6.9 ns per sample on uniform values,
+    `tools.stage_costs`). Only the row's set of values is read (`bssrdf_api.tail`)."""
     m, j = heap.shape[1], 0
     while 2 * j + 1 < m:
         child = 2 * j + 1
@@ -122,7 +123,7 @@ def _accumulate(values, count, pixel, spp, mean, m2, m3, cross, batch_sums, larg
     the pixel's `PER_PIXEL` largest (`_replace_smallest`). The batch rule is
     `bssrdf_api.batches.batch_of`'s, inline: calling it per batch cost 3-5% of the corner's CPU
     (0.35 against 0.33-0.34 us); tests/test_batches.py holds the two to the same batch means.
-    Sums are scalars, not 3-arrays, which LLVM must assume alias the outputs (~3 ns per sample)."""
+    Sums are scalars, not 3-arrays, which LLVM must assume alias the outputs."""
     m, s = values.shape[0], values.shape[1]
     total = count + s
     weight = count * s / total

@@ -149,10 +149,6 @@ class Crossings(NamedTuple):
     casts: int           # rays cast, re-casts included
 
 
-def _no_crossings() -> Crossings:
-    return Crossings(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0, np.int32), np.zeros((0, 3)), 0)
-
-
 def _sideways(directions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     v = rng.normal(size=directions.shape)
     v -= np.einsum("ij,ij->i", v, directions)[:, None] * directions
@@ -239,8 +235,9 @@ def _begin(origins, directions, lengths, local, kind, a, b, sure_gap):
 def _face_normals(prim, normals):
     """The normals of the hit faces (rows of misses left unset), gathered in a loop of their own: the
     faces a batch hits are scattered over megabytes, and this short loop keeps many of their cache
-    misses in flight at once, where inside `_advance`'s long body they ran one by one (~28 ns per ray
-    on the sphere's 297,680 faces)."""
+    misses in flight at once, where inside `_advance`'s long body they ran one by one (`_advance` on
+    the sphere's 297,680 faces, with this change and the scalars: 62-65 -> 24 ns per sample,
+    docs/measured/stages-09670c8-c7b7555.txt)."""
     out = np.empty((len(prim), 3))
     for i in range(len(prim)):
         f = prim[i]
@@ -262,8 +259,9 @@ def _advance(t, prim, live, normals, offset, duplicate2, found, h, suspects, q):
     of `suspects`, and the rays still short of their ends are compacted to the first rows of
     `live` (row m is written after row i >= m is read). Returns the rays still live, h and q.
     Nothing is allocated but the normals: a round's new arrays, boxed, then the rounds concatenated,
-    cost ~40 us per batch (of ~170 us fixed cost at 16 samples on the sphere).
-    Coordinates are scalars, not 3-arrays, which LLVM must assume alias the outputs (~5 ns per ray).
+    were most of the drop in a 16-sample batch's cost on the sphere, 228-236 -> 194-207 us with
+    the batch's copy since removed (`tools.stage_costs --samples 16`).
+    Coordinates are scalars, not 3-arrays, which LLVM must assume alias the outputs.
     """
     o32, d32, end, previous, tfar, ids, left, entering = live
     hit_ray, hit_x, hit_prim, hit_n = found
@@ -348,9 +346,10 @@ def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths
     parity check's suspects (`_advance`), sorted."""
     n = len(origins)
     if n == 0:
-        return _no_crossings(), np.zeros(0, np.int64)
+        none = Crossings(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0, np.int32), np.zeros((0, 3)), 0)
+        return none, np.zeros(0, np.int64)
     duplicate2 = (DUPLICATE_OFFSETS * scene.offset) ** 2
-    live = list(_begin(origins, directions, lengths, scene.origin, *_convex_solid(scene)))
+    live = _begin(origins, directions, lengths, scene.origin, *_convex_solid(scene))
     m = len(live[0])
     found = (np.empty(2 * m, np.int64), np.empty((2 * m, 3)), np.empty(2 * m, np.int32), np.empty((2 * m, 3)))
     suspects = np.empty(m, np.int64)  # a segment is done once
@@ -359,9 +358,9 @@ def _cross(scene: RayScene, origins: np.ndarray, directions: np.ndarray, lengths
         if rounds == MAX_ROUNDS:
             raise RuntimeError(f"probe segments still crossing after {MAX_ROUNDS} re-casts")
         rounds, casts = rounds + 1, casts + m
-        live = [a[:m] for a in live]
+        live = tuple(a[:m] for a in live)
         t, prim = intersect(scene, live[0], live[1], live[4])
         found = _room(found, h + m)
-        m, h, q = _advance(t, prim, tuple(live), scene.normals, scene.offset, duplicate2, found, h, suspects, q)
+        m, h, q = _advance(t, prim, live, scene.normals, scene.offset, duplicate2, found, h, suspects, q)
     ray, points, prim, normals = _by_segment(*(a[:h] for a in found), n, scene.origin)
     return Crossings(ray, points, prim, normals, casts), np.sort(suspects[:q])

@@ -1,6 +1,8 @@
 """Thread CPU nanoseconds per sample of each stage of `sample_values`, one thread, on 8192 shading points.
 
-    python -m tools.stage_costs [SCENE] [PROFILE] [STRATEGY] [--repeats 60]
+    python -m tools.stage_costs [SCENE] [PROFILE] [STRATEGY] [--repeats 60] [--samples 8192]
+
+`--samples 16` shows a batch's fixed cost (the line "sample_values, us per call").
 
 Every stage function is wrapped with `time.thread_time()` around its call (the wrapper's own cost,
 ~0.3 us per call, falls on the stage); the points are the scene's seen pixels drawn at random,
@@ -29,7 +31,6 @@ from impl_numpy.primary import shading_points
 from reference.profile import parse_profile
 from reference.strategy import Strategy
 
-BATCH = 8192
 # (module, function, parent): the stages timed; a parent's glue is its time less its children's
 STAGES = [(estimator, "sample_probes", None), (probes, "_choices", "sample_probes"),
           (probes, "_radii", "sample_probes"), (probes, "_segments", "sample_probes"),
@@ -50,12 +51,12 @@ def _timed(function, label, totals):
     return wrapper
 
 
-def stage_costs(scene_name: str, profile_spec: str, strategy: Strategy, repeats: int) -> dict:
+def stage_costs(scene_name: str, profile_spec: str, strategy: Strategy, repeats: int, samples: int = 8192) -> dict:
     """{stage: ns per sample}, with "sample_values" the whole call and "<parent> glue" lines."""
     scene, profile = load_scene(scene_name), parse_profile(profile_spec)
     points, normals, mask, ctx = shading_points(scene, profile)
     rng = np.random.default_rng(0)
-    rows = rng.integers(0, int(mask.sum()), BATCH)
+    rows = rng.integers(0, int(mask.sum()), samples)
     P, frames = points[mask][rows], probes.shading_frames(normals[mask][rows])
     estimator.sample_values(ctx, strategy, P, frames, rng)  # compiles, or loads numba's cache
     totals = collections.Counter()
@@ -71,7 +72,7 @@ def stage_costs(scene_name: str, profile_spec: str, strategy: Strategy, repeats:
     for _ in range(repeats):
         moments.add(values)
     totals["moments.add"] = time.thread_time() - start
-    ns = {k: v / repeats / BATCH * 1e9 for k, v in totals.items() if v > 0}
+    ns = {k: v / repeats / samples * 1e9 for k, v in totals.items() if v > 0}
     for parent in {p for *_, p in STAGES if p}:
         ns[f"{parent} glue"] = ns[parent] - sum(ns.get(n, 0.0) for _, n, p in STAGES if p == parent)
     top = [n for _, n, p in STAGES if p is None]
@@ -85,9 +86,11 @@ def main() -> None:
     parser.add_argument("profile", nargs="?", default="gaussian:v=0.01")
     parser.add_argument("strategy", nargs="?", default=DEFAULT.name)
     parser.add_argument("--repeats", type=int, default=60)
+    parser.add_argument("--samples", type=int, default=8192)
     args = parser.parse_args()
-    costs = stage_costs(args.scene, args.profile, Strategy.parse(args.strategy), args.repeats)
-    print(f"{args.scene} {args.profile} {args.strategy}: ns per sample, one thread, {BATCH} samples per call")
+    costs = stage_costs(args.scene, args.profile, Strategy.parse(args.strategy), args.repeats, args.samples)
+    print(f"{args.scene} {args.profile} {args.strategy}: ns per sample, one thread, {args.samples} samples per call")
+    print(f"  sample_values, us per call {costs['sample_values'] * args.samples / 1e3:7.1f}")
     for label, value in sorted(costs.items(), key=lambda kv: -kv[1]):
         print(f"  {label:22s} {value:7.1f}")
 
