@@ -30,6 +30,7 @@ from bssrdf_api.scene import Sphere, load_scene
 from reference.lobes import GAUSSIAN_RM_FACTOR, GaussianLobe
 from reference.profile import parse_profile
 from metrics.uniformity import lit_channels, relative_variance
+from suites.store import RUN_ALPHA
 
 HOLDS, CONDITION, FAILS = "holds", "holds with a condition", "does not hold here"
 UNDECIDED, NOT_MEASURED = "undecided here", "not measured in this run"  # interval too wide; jobs missing
@@ -49,6 +50,19 @@ TALK_AXES = ("mis-uniform", "mis-pbrt")
 
 
 @dataclass(frozen=True)
+class Evidence:
+    """What a claim's plot shows (`reports.html.claims.evidence_plot`): one point per job pair, job or
+    sweep, ``(label, value, low, high)`` (low = high = value where there is no interval), against the
+    claim's ``threshold``; ``better`` says which side of it the claim wants ("below" or "above")."""
+
+    quantity: str               # the x axis' title
+    points: tuple               # ((label, value, low, high), ...)
+    threshold: float | None = None
+    better: str = "below"
+    log: bool = True
+
+
+@dataclass(frozen=True)
 class Verdict:
     """One row of the claims table."""
 
@@ -59,6 +73,8 @@ class Verdict:
     numbers: str                # the numbers and their uncertainty
     jobs: tuple = ()            # job keys that show it (the report links their grids)
     curves: dict = field(default_factory=dict)  # plot data for the report, {title: [series]}
+    evidence: Evidence | None = None  # the points of the claim's plot
+    summary: str = ""           # one sentence; the report falls back to the first clause of ``numbers``
 
 
 def _not_measured(claim, quote, measurement, why) -> Verdict:
@@ -262,11 +278,12 @@ def claim_flat_perfect(results, images) -> Verdict:
     sel = jobs[jobs["axis"] == "normal"]
     if not len(sel):
         return _not_measured(name, quote, what, "No axis-normal job with a one-lobe profile on the plane.")
-    lines, at_rounding = [], []
+    lines, at_rounding, points = [], [], []
     for _, row in sel.iterrows():
         r = lit_relvar(row, images(row))
         med = float(np.median(r)) if r.size else math.nan
         at_rounding.append(med <= ROUNDING_RELVAR)
+        points.append((f"{row['impl']} {row['profile']}", med, med, med))
         lines.append(f"{row['impl']} {row['strategy']} {row['profile']}: median {med:.2g}, "
                      f"{np.mean(r <= ROUNDING_RELVAR):.0%} of the lit pixel-channels at rounding level")
     others = jobs[jobs["axis"] != "normal"]
@@ -274,8 +291,14 @@ def claim_flat_perfect(results, images) -> Verdict:
         lines.append("for scale, axis MIS on the same plane: median "
                      + fmt_range([float(np.median(lit_relvar(row, images(row)))) for _, row in others.iterrows()]))
     verdict = HOLDS if all(at_rounding) else CONDITION if any(at_rounding) else FAILS
+    if len(others):
+        points += [(f"axis MIS: {row['impl']} {row['strategy'].split('/')[0]}",) + (float(np.median(
+            lit_relvar(row, images(row)))),) * 3 for _, row in others.iterrows()]
+    evidence = Evidence("median relative variance on the plane", tuple(points), ROUNDING_RELVAR)
+    summary = (f"Axis normal's median relative variance is at rounding level in {sum(at_rounding)} of "
+               f"{len(at_rounding)} plane jobs.")
     return Verdict(name, quote, what, verdict, "; ".join(lines) + ". The other pixels lie within Rm of the shadow "
-                   "step, where E(x) is not constant.", tuple(sel["job_key"]))
+                   "step, where E(x) is not constant.", tuple(sel["job_key"]), evidence=evidence, summary=summary)
 
 
 def claim_axis_mis_uniform(results, images) -> Verdict:
@@ -314,7 +337,13 @@ def claim_axis_mis_uniform(results, images) -> Verdict:
                     + ", ×".join(f"{fmt_range([r['cost'][0] for r in flat if r['axis'] == a])} of {a}'s"
                                  for a in TALK_AXES if any(r["axis"] == a for r in flat))
                     + " (two thirds, or half, of the probes of axis MIS run along the surface)")
-    return Verdict(name, quote, what, verdict, "; ".join(text), tuple(dict.fromkeys(keys)))
+    evidence = Evidence("p99 of relative variance, axis MIS / axis normal",
+                        tuple((r["label"], *r["p99"]) for r in bent + flat), 1.0)
+    summary = (f"On curved surfaces axis MIS lowers the tail of the relative variance in {len(shrinks)} of "
+               f"{len(bent or rows)} pairs" + (f"; on flat ones axis normal is cheaper in {len(cheaper)} of "
+                                              f"{len(flat)}." if flat else "."))
+    return Verdict(name, quote, what, verdict, "; ".join(text), tuple(dict.fromkeys(keys)), evidence=evidence,
+                   summary=summary)
 
 
 def claim_arbitrary_geometry(results, images) -> Verdict:
@@ -337,8 +366,13 @@ def claim_arbitrary_geometry(results, images) -> Verdict:
                + f" on {talk['scene'].nunique()} scenes; axis normal: {len(normal_flagged)} of {len(normal)} biased"
                + (f", on {', '.join(sorted(set(normal_flagged['scene'])))} (faces perpendicular to N, SPEC §3)"
                   if len(normal_flagged) else ""))
+    points = tuple((f"{label} · {scene}", p, p, p) for label, jobs in (("axis MIS", talk), ("axis normal", normal))
+                   for scene, p in jobs.groupby("scene")["bias_p_run"].min().items()) if "bias_p_run" in tested else ()
+    evidence = Evidence("smallest run-level p-value of the bias test, per scene", points, RUN_ALPHA, "above")
+    summary = (f"{len(flagged)} of {len(talk)} axis-MIS jobs are biased on {talk['scene'].nunique()} scenes; "
+               f"axis normal {len(normal_flagged)} of {len(normal)}.")
     return Verdict(name, quote, what, FAILS if len(flagged) else HOLDS, numbers,
-                   tuple(flagged["job_key"]) + tuple(normal_flagged["job_key"]))
+                   tuple(flagged["job_key"]) + tuple(normal_flagged["job_key"]), evidence=evidence, summary=summary)
 
 
 def _keys(pairs) -> tuple:
@@ -370,7 +404,11 @@ def claim_weight_mis_noise(results, images) -> Verdict:
     numbers = (f"multi-lobe: single has ×{fmt_range([r[0] for r in ratios], 3)} the variance of weight MIS "
                f"({len(above)} of {len(ratios)} intervals above 1; {examples})"
                + (f"; one lobe: ×{fmt_range(control, 3)}" if control else ""))
-    return Verdict(name, quote, what, verdict, numbers, _keys(multi))
+    evidence = Evidence("mean variance, single lobe / weight MIS",
+                        tuple((f"{s['scene']} {s['profile']} {s['impl']} {s['strategy'].split('/')[0]}", *r)
+                              for (s, _), r in zip(multi, ratios)), 1.0, "above")
+    summary = f"Without weight MIS the variance is ×{fmt_range([r[0] for r in ratios], 3)} ({len(above)} of {len(ratios)} pairs above 1)."
+    return Verdict(name, quote, what, verdict, numbers, _keys(multi), evidence=evidence, summary=summary)
 
 
 def job_ray_shares(results) -> dict[str, float]:
@@ -423,7 +461,12 @@ def claim_weight_mis_speed(results, images, benchmarks=None) -> Verdict:
             verdict = CONDITION
     else:
         numbers += ". The reason given (the ray share) is not measured in this run: no job or benchmark records it"
-    return Verdict(name, quote, what, verdict, numbers, _keys(multi[:4]))
+    points = ((f"geometric mean of {len(logs)}", mean, lo, hi),) + tuple(
+        (f"{s['scene']} {s['profile']} {s['strategy'].split('/')[0]}", *(float(np.exp(x)),) * 3)
+        for (s, _), x in zip(multi, logs))
+    evidence = Evidence("job time, weight MIS / single lobe", points, WEIGHT_MIS_SPEED_TOLERANCE, log=False)
+    summary = f"Weight MIS takes ×{fmt_ci(mean, lo, hi)} the time of single-lobe sampling ({clock})."
+    return Verdict(name, quote, what, verdict, numbers, _keys(multi[:4]), evidence=evidence, summary=summary)
 
 
 def truncation_sweep(results, images) -> dict[tuple, list[dict]]:
@@ -471,7 +514,7 @@ def claim_truncation(results, images) -> Verdict:
             f"(Theil-Sen, 95% interval); accurate: |bias| ≤ {TRUNCATION_TOLERANCE:.0%}; a trade-off: a larger "
             "rm_k costs time")
     sweeps = truncation_sweep(results, images)
-    lines, accurate, costly, keys, series = [], [], [], [], []
+    lines, accurate, costly, keys, series, evidence_points = [], [], [], [], [], []
     for (scene, impl, strategy, _, _, v), points in sweeps.items():
         at = [p for p in points if math.isclose(p["rm_k"], GAUSSIAN_RM_FACTOR)]
         if not at:
@@ -487,6 +530,7 @@ def claim_truncation(results, images) -> Verdict:
                      f"×{fmt_ci(*ratio)} of 12.46's")
         keys += [p["job_key"] for p in points]
         series.append({"label": f"{scene} · {impl} · v={v:g}", "points": points})
+        evidence_points.append((f"{scene} · {impl} · v={v:g}", *(max(abs(at[0]["bias"]), 1e-12),) * 3))
     if not lines:
         return _not_measured(name, quote, what, "No rm_k sweep (three or more rm_k, 12.46 and one ≥ 40, "
                                                 "compared with the exact value).")
@@ -494,7 +538,11 @@ def claim_truncation(results, images) -> Verdict:
     verdict = FAILS if not all(accurate) else CONDITION if free else HOLDS
     note = (f" On {', '.join(free)} a larger Rm costs no measurable time (the interval's lower end is not above 1): "
             "there the truncation's bias buys nothing." if free else "")
-    return Verdict(name, quote, what, verdict, "; ".join(lines) + "." + note, tuple(keys), {"truncation": series})
+    evidence = Evidence("|truncation bias| at rm_k = 12.46 (relative)", tuple(evidence_points), TRUNCATION_TOLERANCE)
+    summary = (f"The truncation at 12.46 loses {fmt_range([p[1] for p in evidence_points])} of the image"
+               + (f"; on {', '.join(free)} a larger Rm costs no time." if free else "; a larger Rm costs time."))
+    return Verdict(name, quote, what, verdict, "; ".join(lines) + "." + note, tuple(keys), {"truncation": series},
+                   evidence=evidence, summary=summary)
 
 
 def tight_sweep(results, images) -> dict[tuple, list[dict]]:
@@ -531,7 +579,7 @@ def claim_tight_kernels(results, images) -> Verdict:
     sweeps = tight_sweep(results, images)
     if not sweeps:
         return _not_measured(name, quote, what, f"No sweep of v down to {TIGHT_V:g} with v = 0.01 in it.")
-    lines, outcomes, keys, series = [], [], [], []
+    lines, outcomes, keys, series, evidence_points = [], [], [], [], []
     for (scene, impl, strategy, _, _), points in sweeps.items():
         smallest = min(points, key=lambda p: p["v"])
         ref = next(p for p in points if math.isclose(p["v"], TIGHT_REFERENCE_V))
@@ -545,6 +593,7 @@ def claim_tight_kernels(results, images) -> Verdict:
             outcomes.append(HOLDS)
         else:
             outcomes.append(UNDECIDED)
+        evidence_points += [(f"{scene} {impl}: time per sample", *t), (f"{scene} {impl}: median relvar", *r)]
         lines.append(f"{scene} {impl}: at v = {smallest['v']:g} the time per sample is ×{fmt_ci(*t)} and the median "
                      f"relative variance ×{fmt_ci(*r)} of v = 0.01's"
                      + (f"; bias detected at v = {', '.join(f'{v:g}' for v in biased)}" if biased else ""))
@@ -554,7 +603,11 @@ def claim_tight_kernels(results, images) -> Verdict:
     # no penalty found but some intervals too wide: undecided
     verdict = ((CONDITION if HOLDS in outcomes else FAILS) if FAILS in outcomes
                else HOLDS if set(outcomes) == {HOLDS} else UNDECIDED)
-    return Verdict(name, quote, what, verdict, "; ".join(lines) + ".", tuple(keys), {"tight": series})
+    evidence = Evidence(f"at the smallest v / at v = {TIGHT_REFERENCE_V:g}", tuple(evidence_points), TIGHT_PENALTY)
+    summary = (f"At the smallest v the time per sample and the median relative variance are ×"
+               f"{fmt_range([p[1] for p in evidence_points])} of v = {TIGHT_REFERENCE_V:g}'s.")
+    return Verdict(name, quote, what, verdict, "; ".join(lines) + ".", tuple(keys), {"tight": series},
+                   evidence=evidence, summary=summary)
 
 
 CLAIMS = (claim_flat_perfect, claim_axis_mis_uniform, claim_arbitrary_geometry, claim_weight_mis_noise,

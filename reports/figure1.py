@@ -126,9 +126,9 @@ def figure_png(images: dict, spp: dict, measured: list[Ratio], title: str) -> by
     lo, hi = (np.percentile(finite, [1, 99.9]) if finite.size else (1e-3, 1.0))
     norm = LogNorm(vmin=max(lo, 1e-12), vmax=max(hi, lo * 10, 1e-11))
     with matplotlib.rc_context(STYLE):
-        fig = Figure(figsize=(10.4, 6.2), dpi=110)
+        fig = Figure(figsize=(10.4, 5.9), dpi=100)
         fig.suptitle(title, fontsize=9, y=0.985)
-        grid = fig.add_gridspec(2, 4, left=0.01, right=0.9, top=0.88, bottom=0.09, wspace=0.04, hspace=0.2)
+        grid = fig.add_gridspec(2, 4, left=0.01, right=0.9, top=0.88, bottom=0.08, wspace=0.04, hspace=0.16)
         for col, p in enumerate(PANELS):
             top, bottom = fig.add_subplot(grid[0, col]), fig.add_subplot(grid[1, col])
             top.imshow(tone_map(images[p.letter].mean, images[p.letter].mask, white), interpolation="nearest")
@@ -142,9 +142,9 @@ def figure_png(images: dict, spp: dict, measured: list[Ratio], title: str) -> by
                 ax.grid(False)
         for r, x in zip(measured, (0.01 + 0.89 / 4, 0.01 + 3 * 0.89 / 4)):
             ok = all(math.isfinite(v) for v in (r.value, r.low, r.high))
-            fig.text(x, 0.035, r.text() if ok else f"({r.pair}) {r.quantity}: not measurable", ha="center",
+            fig.text(x, 0.03, r.text() if ok else f"({r.pair}) {r.quantity}: not measurable", ha="center",
                      va="center", fontsize=9, fontweight="bold")
-        bar = fig.colorbar(shown, cax=fig.add_axes((0.915, 0.09, 0.015, 0.36)))
+        bar = fig.colorbar(shown, cax=fig.add_axes((0.915, 0.08, 0.015, 0.37)))
         bar.set_label("relative variance var × spp / mean²")
         buf = io.BytesIO()
         fig.savefig(buf, format="png")

@@ -30,6 +30,8 @@ from reports.html import missing
 from reports.html.calibration import calibration_section
 from reports.html.changes import banner, regressions_section
 from reports.html.claims import claims_report
+from reports.html.figure1 import figure1_section
+from reports.html.header import header
 from reports.html.context import Group, ReportContext
 from reports.html.grid import colour_maps_js, groups, scene_data, scene_html, scene_js, select_rows
 from reports.html.history import history_section
@@ -202,6 +204,7 @@ def failed_section(ctx: ReportContext) -> Markup | None:
 # returns the section's HTML (`reports.html.templates.render`), or None to leave the section out;
 # ``{run[suite]}`` in a title is the run's suite. Adding a section is one line here.
 SECTIONS = [
+    ("figure1", "Figure 1 of the talk, from this run", figure1_section),
     ("claims", "Claims of the talk", claims_report),
     ("glance", "At a glance", glance_section),
     ("grids", "Comparison grids", grids_section),
@@ -273,10 +276,8 @@ def build_page(ctx: ReportContext, processes: int = REPORT_PROCESSES) -> str:
         ctx.scripts.update(scripts)
         if body is not None:
             sections.append((anchor, title.format(run=ctx.run), body))
-    return render("page.html", run=ctx.run, sections=sections, scripts=list(ctx.scripts),
-                  banner=banner(ctx.comparison, ctx.baseline_id),
-                  header=render("header.html", run=ctx.run, results=ctx.results, baseline_id=ctx.baseline_id,
-                                subjects=ctx.subjects, failed=int((ctx.results["status"] != "ok").sum())),
+    return render("page.html", run=ctx.run, sections=sections, scripts=[n for n in ctx.scripts if n.endswith(".js")],
+                  banner=banner(ctx.comparison, ctx.baseline_id), header=header(ctx),
                   written=datetime.now(timezone.utc).isoformat(timespec="seconds"))
 
 
@@ -325,8 +326,11 @@ def write_site(store_path, run_id: str, out_dir, baseline: str | None = None, be
             shutil.copyfile(STATIC / name, tmp / "static" / name)
         for cmap in COLOUR_MAPS:
             (tmp / "static" / f"cbar-{cmap}.png").write_bytes(colour_bar_png(cmap))
-        for name, text in ctx.scripts.items():
-            (tmp / name).write_text(text, encoding="utf-8")
+        for name, text in ctx.scripts.items():  # scripts, and the pictures of a section (bytes)
+            if isinstance(text, bytes):
+                (tmp / name).write_bytes(text)
+            else:
+                (tmp / name).write_text(text, encoding="utf-8")
         (tmp / "index.html").write_text(html, encoding="utf-8")
         old = None
         if out.exists():

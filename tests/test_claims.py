@@ -282,21 +282,38 @@ def test_quantile_ratio_bootstrap_rate_and_power():
     assert np.mean([lo > 1.0 for lo, _ in power]) >= 0.90
 
 
-def test_the_section_has_a_row_per_claim_with_links_and_the_curves():
-    """The rendered section: one row per claim, a link to the grid of the jobs it used (#scene-N as
-    the report numbers them), the truncation curve as inline SVG, and "not measured in this run"
-    for the claims the run has no jobs for."""
+def test_the_section_has_a_card_per_claim_with_links_and_the_curves():
+    """The rendered section: one card per claim, a link to the grid of the jobs it used (#scene-N as
+    the report numbers them), the truncation curve as inline SVG, a plot of the evidence for each
+    measured claim with its numbers in a collapsed <details>, and "not measured in this run" for the
+    claims the run has no jobs for."""
     from reports.html.claims import claims_section, grid_anchors, plain_text
 
     run = _truncation_run(0.002, 0.05)
     frame = pd.DataFrame(run.rows)
     html = str(claims_section(frame, lambda row: run.images[row["job_key"]]))
-    assert html.count('<tr id="claim-') == len(claims.CLAIMS)
+    assert html.count('<article class="claim" id="claim-') == html.count("<details>") == len(claims.CLAIMS)
+    assert html.count('<figure class="evidence">') == 1  # the truncation's (these rows have no bias_p_run)
     anchor = grid_anchors(frame)[run.rows[0]["job_key"]][0]
     assert f'href="#scene-{anchor}"' in html and "<svg" in html
     assert "Rm = √(12.46 v) balances accuracy and speed" in plain_text(html)
     # measured: the truncation, and arbitrary geometry (the sweep's jobs are unbiased axis MIS jobs)
     assert plain_text(html).count(claims.NOT_MEASURED) == len(claims.CLAIMS) - 2
+
+
+def test_a_new_claim_gets_its_card_plot_and_details_from_its_verdict(monkeypatch):
+    """A claim added to CLAIMS needs no display code: its Verdict's evidence becomes the plot (one mark
+    per point, the threshold's line labelled), its summary the sentence, its numbers the details."""
+    from reports.html.claims import claims_section, plain_text
+
+    evidence = claims.Evidence("ratio", (("pair one", 0.8, 0.7, 0.9), ("pair two", 1.2, 1.1, 1.4)), 1.0)
+    new = claims.Verdict("A new claim", "q", "m", claims.HOLDS, "all the numbers", evidence=evidence,
+                         summary="One sentence.")
+    monkeypatch.setattr(claims, "CLAIMS", (lambda results, images: new,))
+    html = str(claims_section(pd.DataFrame(Run().rows), lambda row: None))
+    text = plain_text(html)
+    assert 'class="evidence"' in html and html.count("<title>pair ") == 2 and "1 (below is the claim)" in text
+    assert "One sentence." in text and "all the numbers" in html.split("<details>")[1]
 
 
 def test_weight_mis_speed_uses_cpu_time_where_the_jobs_record_it():

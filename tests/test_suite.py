@@ -5,6 +5,7 @@ import pytest
 from bssrdf_bench.cli import main
 from bssrdf_api.errors import InputError
 from bssrdf_api.scene import BUILTIN_SCENES
+from reports.figure1 import PANELS, RESOLUTION
 from suites.suite import BUILTIN_SUITES, load_suite, parse_suite
 
 GROUP = {"scenes": ["plane"], "implementations": ["reference"], "profiles": ["gaussian:v=0.01"],
@@ -19,11 +20,15 @@ def test_builtin_suites_load(name):
 
 
 def test_smoke_covers_every_scene_with_every_implementation():
-    """smoke: each built-in scene is rendered by reference, embree and mitsuba, at small size and low spp."""
+    """smoke: each built-in scene is rendered by reference, embree and mitsuba, at small size and low spp;
+    besides, the four panels of the talk's Figure 1 (reports/figure1.py) at their size."""
     jobs = load_suite("smoke").jobs
     assert {(job.scene, job.impl) for job in jobs} == {(s, i) for s in BUILTIN_SCENES
                                                        for i in ("reference", "embree", "mitsuba")}
-    assert all(job.resolution == (16, 16) and job.spp <= 128 for job in jobs)
+    figure1 = [job for job in jobs if job.resolution == RESOLUTION]
+    assert sorted((j.profile, j.strategy, j.spp) for j in figure1) == sorted((p.profile, p.strategy, p.spp)
+                                                                            for p in PANELS)
+    assert all(job.resolution == (16, 16) and job.spp <= 128 for job in jobs if job not in figure1)
 
 
 def test_convergence_series_is_powers_of_two():

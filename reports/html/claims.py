@@ -1,8 +1,10 @@
 """The report's first section: the talk's claims, each with its computed verdict (`reports.claims`).
 
-One row per claim: the claim quoted, what was measured, the verdict with its
-numbers, and links to the grids (``#scene-N``) of the jobs that show it. The
-truncation and tight-kernel sweeps are drawn with matplotlib as inline SVG.
+One card per claim: the verdict, one sentence, a small plot of its evidence (`evidence_plot`: a
+claim's `reports.claims.Evidence`, one point per job pair with its interval, the threshold drawn),
+and in a collapsed ``<details>`` the talk's words, what was measured, the full numbers and links to
+the grids (``#scene-N``) of the jobs that show it. A claim added to `reports.claims.CLAIMS` gets all
+of it from its `Verdict`. The truncation and tight-kernel sweeps are drawn as curves below the cards.
 """
 
 from __future__ import annotations
@@ -19,10 +21,47 @@ from reports.claims import CONDITION, ERROR, FAILS, HOLDS, NOT_MEASURED, UNDECID
 from reports.html.grid import groups
 from reports.html.templates import render
 from reports.images import row_images
-from reports.plots import STYLE, svg
+from reports.plots import STYLE, _log_ticks, colour, figure, styled, svg
 
 VERDICT_CLASS = {HOLDS: "good", CONDITION: "", FAILS: "bad", UNDECIDED: "dim", NOT_MEASURED: "missing", ERROR: "bad"}
 MAX_LINKS = 6
+MAX_POINTS = 16  # points on a claim's plot; the details list them all
+
+
+def summary(verdict) -> str:
+    """The claim's one sentence: its own, else the first clause of its numbers."""
+    return verdict.summary or verdict.numbers.split("; ")[0].rstrip(".") + "."
+
+
+@styled
+def evidence_plot(evidence) -> Markup | None:
+    """A claim's `reports.claims.Evidence` as a small dot-and-interval plot: one row per point (the
+    first `MAX_POINTS`), the threshold a dashed line; None when no point is finite. On a log axis a
+    value at or below 0 is drawn at the axis' floor (a decade below the smallest positive value)."""
+    points = [p for p in evidence.points[:MAX_POINTS] if all(math.isfinite(v) for v in p[1:])]
+    if not points:
+        return None
+    fig = figure(0.55 + 0.17 * len(points))
+    ax = fig.add_subplot(xscale="log" if evidence.log else "linear", xlabel=evidence.quantity)
+    if evidence.log:
+        _log_ticks(ax.xaxis)
+    positive = [v for p in points for v in p[1:] if v > 0] + ([evidence.threshold] if evidence.threshold else [])
+    floor = min(positive, default=1.0) / 10 if evidence.log else -math.inf
+    tips = []
+    for i, (label, value, low, high) in enumerate(points):
+        v, lo, hi = (max(x, floor) for x in (value, low, high))
+        ax.plot([lo, hi], [i, i], color=colour(0), lw=1.6, solid_capstyle="butt")
+        tips.append(f"{label}: {value:.3g}" + (f" [{low:.3g}, {high:.3g}]" if low != high else ""))
+    ax.plot([max(p[1], floor) for p in points], range(len(points)), "o", color=colour(0), ms=3.5, gid="points")
+    if evidence.threshold is not None:
+        ax.axvline(evidence.threshold, color=colour(3), lw=1, ls="--")
+        ax.annotate(f"{evidence.threshold:g} ({evidence.better} is the claim)", (evidence.threshold, 1.0),
+                    xycoords=("data", "axes fraction"), xytext=(3, -2), textcoords="offset points",
+                    fontsize=7, va="top", color=colour(3))
+    ax.set_yticks(range(len(points)), [p[0] for p in points], fontsize=7)
+    ax.set_ylim(len(points) - 0.5, -0.5 - 0.6)
+    ax.grid(False, axis="y")
+    return svg(fig, {"points": tips})
 
 
 def grid_anchors(results) -> dict[str, tuple[int, str]]:
@@ -115,7 +154,8 @@ def claims_section(results, images, benchmarks=None) -> Markup:
     anchors = grid_anchors(results)
     plots = [(f"claims-{name}", title, draw(v.curves[name])) for v in verdicts
              for name, (title, draw) in PLOTS.items() if v.curves.get(name)]
-    rows = [{"v": v, "cls": VERDICT_CLASS[v.verdict],
+    rows = [{"v": v, "cls": VERDICT_CLASS[v.verdict], "summary": summary(v),
+             "plot": evidence_plot(v.evidence) if v.evidence else None,
              "links": [(f"#claims-{n}", "the curve below") for n in v.curves if n in PLOTS] + _links(v, anchors)}
             for v in verdicts]
     return render("claims.html", rows=rows, plots=plots)

@@ -33,7 +33,7 @@ class ReportContext:
     """The inputs of every section builder (`reports.site.SECTIONS`).
 
     ``scripts`` maps a data script's path in the site (``data/….js``) to its text; a section
-    that ships data to the page adds its scripts there.
+    that ships data to the page adds its scripts there, and its pictures as bytes (``data/….png``).
     """
 
     run: dict
