@@ -118,3 +118,94 @@ def test_the_injected_regression_is_shown_red(page, report):
     assert "bad" in page.locator("#regression-banner").get_attribute("class")
     flagged = page.locator("#regressions > table.changes tbody tr.regression").count()
     assert flagged == len(report[1].regressions) > 0
+
+
+FIRST_LOOK_SUITE = """
+name = "first-look"
+seeds = [0]
+resolution = [24, 24]
+
+[[groups]]
+name = "axis-and-weight-mis"
+scenes = ["plane", "sphere"]
+implementations = ["embree"]
+profiles = ["gaussian:v=0.01", "skin"]
+strategies = ["normal/mis/all", "mis-uniform/mis/all", "mis-uniform/single/all"]
+spp = [32]
+
+[[groups]]
+name = "figure1-axis"
+scenes = ["sphere"]
+implementations = ["embree"]
+profiles = ["gaussian:v=0.1"]
+strategies = ["normal/mis/all", "mis-uniform/mis/all"]
+spp = [25]
+resolution = [64, 64]
+compare = "none"
+
+[[groups]]
+name = "figure1-weight"
+scenes = ["sphere"]
+implementations = ["embree"]
+profiles = ["skin"]
+strategies = ["mis-uniform/single/all", "mis-uniform/mis/all"]
+spp = [16]
+resolution = [64, 64]
+compare = "none"
+"""
+VIEWPORTS = {"desktop": (1500, 1100), "narrow": (420, 900)}
+
+
+@pytest.fixture(scope="module")
+def first_look(tmp_path_factory):
+    """The report of a real run (the fast path) holding Figure 1's four jobs and pairs for the claims."""
+    from tests.cli import bench
+
+    root = tmp_path_factory.mktemp("first-look")
+    (root / "first-look.toml").write_text(FIRST_LOOK_SUITE)
+    done = bench("run", root / "first-look.toml", "--store", root / "bssrdf.sqlite", "--workers", "1", "--json")
+    assert done.returncode == 0, done.stderr
+    return Path(__import__("json").loads(done.stdout)["report"])
+
+
+@pytest.mark.parametrize("name", VIEWPORTS)
+def test_first_look_shows_the_verdicts_figure1_and_the_claims_without_a_paragraph(first_look, name):
+    """At desktop and narrow widths: the verdict line comes first, then Figure 1 (its picture loaded, both
+    ratios beneath), then the claims, each a card with a plot and its numbers folded away; at desktop
+    width all three start in the first screen. No block of text above the claims is longer than four
+    lines (the run's metadata at 420 px); none of it reaches past the window's right edge (the grids
+    below may). Screenshots: tests/artifacts/report-first-look-desktop.png and -narrow.png."""
+    from playwright.sync_api import sync_playwright
+
+    width, height = VIEWPORTS[name]
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM))
+        pg = browser.new_page(viewport={"width": width, "height": height})
+        problems = []
+        pg.on("pageerror", lambda e: problems.append(str(e)))
+        pg.on("requestfailed", lambda r: problems.append(f"failed to load {r.url}"))
+        pg.goto(first_look.as_uri())
+        pg.wait_for_function("window.BENCH && window.BENCH.ready", timeout=20_000)
+        ARTIFACTS.mkdir(exist_ok=True)
+        pg.screenshot(path=str(ARTIFACTS / f"report-first-look-{name}.png"))
+        top = {sel: pg.locator(sel).first.bounding_box()["y"]
+               for sel in ("#verdict-line", "figure.figure1 img", "article.claim")}
+        assert top["#verdict-line"] < top["figure.figure1 img"] < top["article.claim"]
+        if name == "desktop":
+            assert top["article.claim"] < height
+        line = pg.locator("#verdict-line").inner_text()
+        assert re.fullmatch(r"\d+ jobs · 0 failed · .+ · \d+ not testable", line), line
+        assert pg.locator("figure.figure1 img").evaluate("e => e.complete && e.naturalWidth > 600")
+        assert pg.locator("figure.figure1 figcaption").inner_text().count("[") == 2  # two ratios, intervals
+        cards = pg.locator("article.claim")
+        assert cards.count() >= 7 and pg.locator("article.claim figure.evidence svg").count() >= 3
+        assert pg.locator("article.claim details[open]").count() == 0
+        above = pg.eval_on_selector_all("main p", """(ps) => { const claims = document.querySelector('article.claim');
+            return ps.filter(p => p.compareDocumentPosition(claims) & Node.DOCUMENT_POSITION_FOLLOWING)
+                     .map(p => p.getBoundingClientRect().height / parseFloat(getComputedStyle(p).lineHeight)); }""")
+        assert max(above) <= 4.5, above
+        wide = pg.eval_on_selector_all("#verdict-line, .meta, #figure1 *, #claims *", """(els) => els.filter(
+            e => e.getBoundingClientRect().right > window.innerWidth + 1).map(e => e.tagName + '.' + e.className)""")
+        assert wide == []
+        assert problems == []
+        browser.close()
