@@ -1,4 +1,4 @@
-"""`bssrdf-bench results --run ID`: one row per job, with its job_key and a column per metric."""
+"""`bssrdf-bench results --run ID|latest`: one row per job, with its job_key and a column per metric."""
 
 from __future__ import annotations
 
@@ -10,15 +10,17 @@ HELP = "export the results of one run (one row per job, a column per metric)"
 
 
 def add_arguments(parser):
-    parser.add_argument("--run", required=True, metavar="ID", help="run id (see `bssrdf-bench runs`)")
+    parser.add_argument("--run", required=True, metavar="ID", help="run id (see `bssrdf-bench runs`) or latest")
     add_store(parser)
     parser.add_argument("--csv", action="store_true", help="CSV on stdout instead of a table")
 
 
 def run(args) -> int:
+    from reports.site import resolve_run
     from suites.store import Store
 
-    results = Store(args.store, create=False).results(args.run)
+    store = Store(args.store, create=False)
+    results = store.results(resolve_run(store, args.run))
     if args.csv:
         results.to_csv(sys.stdout, index=False)
     else:
