@@ -286,14 +286,12 @@ def claim_flat_perfect(results, images) -> Verdict:
         points.append((f"{row['impl']} {row['profile']}", med, med, med))
         lines.append(f"{row['impl']} {row['strategy']} {row['profile']}: median {med:.2g}, "
                      f"{np.mean(r <= ROUNDING_RELVAR):.0%} of the lit pixel-channels at rounding level")
-    others = jobs[jobs["axis"] != "normal"]
-    if len(others):
-        lines.append("for scale, axis MIS on the same plane: median "
-                     + fmt_range([float(np.median(lit_relvar(row, images(row)))) for _, row in others.iterrows()]))
+    scale = [(f"axis MIS: {row['impl']} {row['strategy'].split('/')[0]}",
+              float(np.median(lit_relvar(row, images(row))))) for _, row in jobs[jobs["axis"] != "normal"].iterrows()]
+    if scale:
+        lines.append("for scale, axis MIS on the same plane: median " + fmt_range([m for _, m in scale]))
+    points += [(label, m, m, m) for label, m in scale]
     verdict = HOLDS if all(at_rounding) else CONDITION if any(at_rounding) else FAILS
-    if len(others):
-        points += [(f"axis MIS: {row['impl']} {row['strategy'].split('/')[0]}",) + (float(np.median(
-            lit_relvar(row, images(row)))),) * 3 for _, row in others.iterrows()]
     evidence = Evidence("median relative variance on the plane", tuple(points), ROUNDING_RELVAR)
     summary = (f"Axis normal's median relative variance is at rounding level in {sum(at_rounding)} of "
                f"{len(at_rounding)} plane jobs.")
@@ -407,7 +405,8 @@ def claim_weight_mis_noise(results, images) -> Verdict:
     evidence = Evidence("mean variance, single lobe / weight MIS",
                         tuple((f"{s['scene']} {s['profile']} {s['impl']} {s['strategy'].split('/')[0]}", *r)
                               for (s, _), r in zip(multi, ratios)), 1.0, "above")
-    summary = f"Without weight MIS the variance is ×{fmt_range([r[0] for r in ratios], 3)} ({len(above)} of {len(ratios)} pairs above 1)."
+    summary = (f"Without weight MIS the variance is ×{fmt_range([r[0] for r in ratios], 3)} ({len(above)} of "
+               f"{len(ratios)} pairs above 1).")
     return Verdict(name, quote, what, verdict, numbers, _keys(multi), evidence=evidence, summary=summary)
 
 
@@ -539,7 +538,7 @@ def claim_truncation(results, images) -> Verdict:
     note = (f" On {', '.join(free)} a larger Rm costs no measurable time (the interval's lower end is not above 1): "
             "there the truncation's bias buys nothing." if free else "")
     evidence = Evidence("|truncation bias| at rm_k = 12.46 (relative)", tuple(evidence_points), TRUNCATION_TOLERANCE)
-    summary = (f"The truncation at 12.46 loses {fmt_range([p[1] for p in evidence_points])} of the image"
+    summary = (f"The truncation at 12.46 changes the image by {fmt_range([100 * p[1] for p in evidence_points])}%"
                + (f"; on {', '.join(free)} a larger Rm costs no time." if free else "; a larger Rm costs time."))
     return Verdict(name, quote, what, verdict, "; ".join(lines) + "." + note, tuple(keys), {"truncation": series},
                    evidence=evidence, summary=summary)

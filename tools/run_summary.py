@@ -1,11 +1,12 @@
 """A run's outcome as a short Markdown page: what a measured figure in the README is backed by.
 
-    .venv/bin/python -m tools.run_summary RUN_ID [--store results/bssrdf.sqlite] [--groups 5]
+    .venv/bin/python -m tools.run_summary RUN_ID [--store results/bssrdf.sqlite] [--groups 5] [--claims]
 
 Prints the run's commit, wall time, the wall time of each suite group and of its first
 `--groups` groups together (the jobs they share with an older suite), failed jobs, the run-level
 bias alarms by strategy, scene and profile (with the p-value range), and the jobs not testable
-(variance not finite, error too skewed). The output is committed under ``docs/measured/``.
+(variance not finite, error too skewed); with ``--claims`` also the report's claims, one row per
+claim (verdict, sentence, numbers). The output is committed under ``docs/measured/``.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from metrics.bias import SKEWNESS_MAX
+from reports.claims import all_claims
 from reports.run_timing import group_times, run_times, suite_groups
 from suites.store import Store
 
@@ -66,13 +68,29 @@ def summary(store: Store, run_id: str, first: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+def claims_table(store: Store, run_id: str) -> str:
+    """The report's claims of the run (`reports.claims.all_claims`) as a Markdown table."""
+    from reports.html.claims import summary as sentence
+    from reports.images import row_images
+    from reports.site import normalise
+
+    verdicts = all_claims(normalise(store.results(run_id)), lambda row: row_images(store.root, row))
+    lines = ["", "## Claims", "", "| claim | verdict | in one sentence | numbers |", "|---|---|---|---|"]
+    lines += [f"| {v.claim} | {v.verdict} | {sentence(v)} | {v.numbers} |" for v in verdicts]
+    return "\n".join(lines) + "\n"
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_id")
     parser.add_argument("--store", default="results/bssrdf.sqlite")
     parser.add_argument("--groups", type=int, default=0, help="also time the first N groups together")
+    parser.add_argument("--claims", action="store_true", help="also the report's claims")
     args = parser.parse_args(argv)
-    print(summary(Store(args.store), args.run_id, args.groups), end="")
+    store = Store(args.store)
+    print(summary(store, args.run_id, args.groups), end="")
+    if args.claims:
+        print(claims_table(store, args.run_id), end="")
 
 
 if __name__ == "__main__":
