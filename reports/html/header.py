@@ -41,7 +41,7 @@ def verdict_line(results) -> list[dict]:
     biased = [r for r in ok if _number(r.get("bias_detected")) == 1]
     unexpected = [r for r in biased if unbiased_by_construction(str(r["strategy"]), str(r["scene"]))]
     held = sum(not_testable(r) for r in ok)
-    items = [{"text": f"{len(rows)} jobs", "cls": ""},
+    items = [{"text": f"{len(rows)} job{'s' if len(rows) != 1 else ''}", "cls": ""},
              {"text": f"{failed} failed", "cls": "bad" if failed else "good"}]
     if not biased:
         items.append({"text": "0 biased", "cls": "good"})
