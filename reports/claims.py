@@ -39,7 +39,7 @@ ERROR = "not computed"  # the claim's inputs could not be read (the row says why
 ROUNDING_RELVAR = 1e-20     # a per-sample relative spread below 1e-10: zero to rounding (any real noise is >> 1e-6)
 BOOTSTRAP_DRAWS = 400
 LEVEL = 0.95
-WEIGHT_MIS_SPEED_TOLERANCE = 1.10  # "does not affect the overall speed": at most 10% slower (README's target)
+WEIGHT_MIS_SPEED_TOLERANCE = 1.10  # "does not affect the overall speed": at most 10% slower (issue 15's target)
 RAY_SHARE_DOMINANT = 0.5           # "dominated by the cost of tracing the probe rays": more than half the time
 TRUNCATION_TOLERANCE = 0.01        # a truncation losing more than 1% of the image is not "accurate"
 UNTRUNCATED_RM_K = 40.0            # rm_k >= 40 loses <= exp(-20) = 2e-9: the untruncated profile

@@ -1,4 +1,4 @@
-"""A run's outcome as a short Markdown page: what a measured figure in the README is backed by.
+"""A run's outcome as a short Markdown page: what a measured figure in the docs is backed by.
 
     .venv/bin/python -m tools.run_summary RUN_ID [--store results/bssrdf.sqlite] [--groups 5] [--claims]
 

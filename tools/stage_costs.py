@@ -8,7 +8,7 @@ Every stage function is wrapped with `time.thread_time()` around its call (the w
 ~0.3 us per call, falls on the stage); the points are the scene's seen pixels drawn at random,
 one batch as a render's tiles hand it over. Stages nest (`probe_hits` holds `intersect`,
 `_advance`, ...); "glue" lines are the parent's time outside its listed children. `moments.add`
-is timed apart, on 32 pixels x 256 samples of uniform values (docs/embree.md "Where it stops").
+is timed apart, on 32 pixels x 256 samples of uniform values (docs/embree.md "Where the time goes").
 """
 
 from __future__ import annotations
