@@ -36,21 +36,28 @@ def report(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def page(report):
+def chromium():
+    """One headless Chromium for the module (Playwright's sync API allows one running instance)."""
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM))
-        pg = browser.new_page(viewport={"width": 1500, "height": 1100})
-        pg.problems, pg.dialogs = [], []
-        pg.on("console", lambda m: m.type in ("error", "warning") and pg.problems.append(m.text))
-        pg.on("pageerror", lambda e: pg.problems.append(str(e)))
-        pg.on("requestfailed", lambda r: pg.problems.append(f"failed to load {r.url}"))
-        pg.on("dialog", lambda d: (pg.dialogs.append(d.message), d.dismiss()))
-        pg.goto(report[0].as_uri())
-        pg.wait_for_function("window.BENCH && window.BENCH.ready", timeout=20_000)
-        yield pg
+        yield browser
         browser.close()
+
+
+@pytest.fixture(scope="module")
+def page(report, chromium):
+    pg = chromium.new_page(viewport={"width": 1500, "height": 1100})
+    pg.problems, pg.dialogs = [], []
+    pg.on("console", lambda m: m.type in ("error", "warning") and pg.problems.append(m.text))
+    pg.on("pageerror", lambda e: pg.problems.append(str(e)))
+    pg.on("requestfailed", lambda r: pg.problems.append(f"failed to load {r.url}"))
+    pg.on("dialog", lambda d: (pg.dialogs.append(d.message), d.dismiss()))
+    pg.goto(report[0].as_uri())
+    pg.wait_for_function("window.BENCH && window.BENCH.ready", timeout=20_000)
+    yield pg
+    pg.close()
 
 
 def test_no_console_errors_and_every_image_loads(page):
@@ -169,18 +176,15 @@ def first_look(tmp_path_factory):
 
 
 @pytest.mark.parametrize("name", VIEWPORTS)
-def test_first_look_shows_the_verdicts_figure1_and_the_claims_without_a_paragraph(first_look, name):
+def test_first_look_shows_the_verdicts_figure1_and_the_claims_without_a_paragraph(first_look, chromium, name):
     """At desktop and narrow widths: the verdict line comes first, then Figure 1 (its picture loaded, both
     ratios beneath), then the claims, each a card with a plot and its numbers folded away; at desktop
     width all three start in the first screen. No block of text above the claims is longer than four
     lines (the run's metadata at 420 px); none of it reaches past the window's right edge (the grids
     below may). Screenshots: tests/artifacts/report-first-look-desktop.png and -narrow.png."""
-    from playwright.sync_api import sync_playwright
-
     width, height = VIEWPORTS[name]
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM))
-        pg = browser.new_page(viewport={"width": width, "height": height})
+    pg = chromium.new_page(viewport={"width": width, "height": height})
+    try:
         problems = []
         pg.on("pageerror", lambda e: problems.append(str(e)))
         pg.on("requestfailed", lambda r: problems.append(f"failed to load {r.url}"))
@@ -208,4 +212,5 @@ def test_first_look_shows_the_verdicts_figure1_and_the_claims_without_a_paragrap
             e => e.getBoundingClientRect().right > window.innerWidth + 1).map(e => e.tagName + '.' + e.className)""")
         assert wide == []
         assert problems == []
-        browser.close()
+    finally:
+        pg.close()
