@@ -49,7 +49,8 @@ def console_blocks(text: str) -> list[list[tuple[str, list[str]]]]:
 
 
 def masked(line: str) -> str:
-    """A line with its numbers (and hex ids) as ``#`` and its runs of spaces as one space."""
+    """A line with its numbers and hex ids (run ids' tails, commits) as ``#`` and its runs of spaces as one."""
+    line = re.sub(r"(?<=-)[0-9a-f]{6}\b|\b(?=[0-9a-f]*\d)[0-9a-f]{6,}\b", "#", line)
     line = re.sub(r"[-+]?(\d[\w.]*|\.\d\w*)", "#", line)
     return re.sub(r"\s+", " ", line).strip()
 
@@ -120,6 +121,8 @@ def test_every_console_block_runs_as_shown(tmp_path, monkeypatch):
     (["long line…"], "long line with more\n", True),
     (["x: 1.5 s"], "y: 1.5 s\n", False),
     (["b", "a"], "a\nb\n", False),
+    (["20261224-094455-my-suite-02cc31 done"], "20261224-100901-my-suite-de45a1 done\n", True),
+    (["20261224-094455-my-suite-02cc31 done"], "20261224-100901-my-suite-abcdef done\n", True),
 ])
 def test_kept_output_matching(kept, printed, ok):
     """The matcher masks numbers and spacing, keeps order and words: a changed word or order fails."""
