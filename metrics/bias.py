@@ -20,8 +20,11 @@ channels, rank 1. Against a noisy reference (a ground truth, whose channel
 covariance is unknown) each channel is tested alone (Welch t with
 Satterthwaite's degrees of freedom for batches), Šidák over the distinct
 channels. A float32 reference's rounding (2^-24 relative, systematic over the
-image) is added to the error's variance. Measured calibration and power:
-docs/statistics.md.
+image) is added to the error's variance. Against an exact reference, an image the test holds back (a black
+image has no effective samples) is judged by its pixels whose samples did not vary yet miss the
+exact value (metrics.constant). Against a noisy reference
+an estimate whose samples never vary adds no noise: the reference's variance carries the test.
+Measured calibration and power: docs/statistics.md.
 """
 
 from __future__ import annotations
@@ -34,8 +37,10 @@ import numpy as np
 from scipy import optimize, stats
 
 from bssrdf_api.batches import batch_counts
+from metrics.constant import constant_bound, constant_off
 from metrics.sidak import sidak_level, sidak_p
 
+BIAS_ALPHA = 0.01         # level of a job's own test, and of its `bias_mdb` (metrics.job)
 REF_PRECISION = 2.0**-24  # relative rounding of a float32 reference (EXR cache)
 POOLED_MIN_SPP = 256      # from here on each pixel's own covariance is used (below: the batches)
 MIN_EFFECTIVE_SAMPLES = 10   # image mean^2 / its variance below this: too few informative samples to test
@@ -56,6 +61,8 @@ class ImageError:
     ref_level: np.ndarray  # (3,) image mean of the reference
     effective: float    # effective samples of the image mean, max over channels of mean^2 / own variance
     skewness: float = math.nan  # |skewness| of the error under the null, max over channels (NaN: no m3)
+    constant: int = 0        # masked pixel-channels whose samples did not vary yet miss the exact value
+    constant_p: float = 1.0  # the p-value bound of those pixels (metrics.constant)
 
 
 def batch_errors(batches: np.ndarray, ref: np.ndarray, mask: np.ndarray, spp: int) -> np.ndarray:
@@ -99,6 +106,8 @@ def image_error(mean, var, ref, mask, spp, ref_var=None, batches=None, cov=None,
     err = _image_error(mean, var, ref, mask, spp, ref_var, batches, cov)
     if err is not None and ref_var is None:
         err.skewness = error_skewness(mean, var, m3, ref, mask, spp)
+        off = constant_off(mean, var, ref, mask, spp)
+        err.constant, err.constant_p = int(off[np.asarray(mask, dtype=bool)].sum()), constant_bound(mean, ref, off, mask, spp)
     return err
 
 
@@ -108,6 +117,7 @@ def _image_error(mean, var, ref, mask, spp, ref_var, batches, cov) -> ImageError
     n = len(m)
     if n == 0 or not np.all(np.isfinite(m - r)):
         return None
+    noisy = ref_var is not None
     d = (m - r).mean(axis=0)
     extra = (REF_PRECISION * np.abs(r).mean(axis=0)) ** 2
     if ref_var is not None:
@@ -120,7 +130,7 @@ def _image_error(mean, var, ref, mask, spp, ref_var, batches, cov) -> ImageError
         pooled[0, 2] = pooled[2, 0] = c[1]
         pooled[1, 2] = pooled[2, 1] = c[2]
         return ImageError(d, pooled + np.diag(extra), np.full(3, np.inf), ref_var is None, math.inf, 0,
-                          r.mean(axis=0), _effective(m, np.diag(pooled)))
+                          r.mean(axis=0), _effective(m, np.diag(pooled), noisy))
     if batches is not None:
         errors = batch_errors(np.asarray(batches, dtype=np.float64), ref, mask, spp)
         b = len(errors)
@@ -130,19 +140,20 @@ def _image_error(mean, var, ref, mask, spp, ref_var, batches, cov) -> ImageError
             with np.errstate(divide="ignore", invalid="ignore"):  # Welch-Satterthwaite, the reference's dof infinite
                 dof = np.where(own > 0, (own + extra) ** 2 / (own**2 / (b - 1)), np.inf)
             return ImageError(d, s + np.diag(extra), dof, ref_var is None, b - 1, b, r.mean(axis=0),
-                              _effective(m, own))
+                              _effective(m, own, noisy))
     if spp < 2 or not np.all(np.isfinite(v)):
         return None
     return ImageError(d, np.diag(v.sum(axis=0) / n**2 + extra), np.full(3, np.inf), False, math.inf, 0,
-                      r.mean(axis=0), _effective(m, v.sum(axis=0) / n**2))
+                      r.mean(axis=0), _effective(m, v.sum(axis=0) / n**2, noisy))
 
 
-def _effective(m: np.ndarray, own: np.ndarray) -> float:
+def _effective(m: np.ndarray, own: np.ndarray, noisy: bool = False) -> float:
     """Effective samples of the image mean, ``max_c mean_c^2 / var_c`` (for non-negative samples with
-    k non-zero values of similar size, about k): inf for constant non-zero samples, 0 without any."""
+    k non-zero values of similar size, about k): inf for constant non-zero samples, 0 without any;
+    against a `noisy` reference inf for any constant samples (the error's law is the reference's)."""
     level = m.mean(axis=0) ** 2
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(own > 0, level / own, np.where(level > 0, np.inf, 0.0))
+        ratio = np.where(own > 0, level / own, np.where((level > 0) | noisy, np.inf, 0.0))
     return float(ratio.max())
 
 
@@ -179,9 +190,16 @@ def testable(err: ImageError) -> bool:
 
 def p_value(err: ImageError) -> float:
     """The job's p-value under ``E[d] = 0``: Hotelling's T² (chi-square with a known covariance) when
-    `joint`, else Šidák over the channels' tests; NaN when not `testable`."""
-    if not testable(err):
-        return math.nan
+    `joint`, else Šidák over the channels' tests. An image the test holds back (not `testable`: a
+    black image has no effective samples) is judged by its constant pixels off the exact value
+    (``err.constant``): their bound (metrics.constant) is its p-value; without any, NaN. In a
+    testable image such pixels are part of the image-mean error the test sees."""
+    if testable(err):
+        return _variance_p_value(err)
+    return err.constant_p if err.constant else math.nan
+
+
+def _variance_p_value(err: ImageError) -> float:
     if err.joint:
         values, vectors = _principal(err.cov)
         if values.size == 0:
@@ -244,3 +262,35 @@ def minimum_detectable_bias(err: ImageError, alpha: float, power: float = 0.8) -
     shift = stats.t.isf(per_test / 2, dof) + stats.t.ppf(power, dof)
     with np.errstate(divide="ignore", invalid="ignore"):
         return float(np.min(np.where(level[channels] != 0, shift * se / np.abs(level[channels]), np.inf)))
+
+
+def mdb_shape(err: ImageError) -> tuple[float, int, float]:
+    """What the MDB's dependence on the level is made of: ``(joint, rank, dof)``, 1.0 with the
+    covariance's rank and ``joint_dof`` for the joint test, 0.0 with the distinct channels' count and
+    the degrees of freedom of the channel whose MDB is the smallest for the channels' tests
+    (`rescale_mdb` takes them; the store keeps them as metrics)."""
+    if err.joint:
+        return 1.0, int(_principal(err.cov)[0].size), float(err.joint_dof)
+    channels = distinct_channels(err)
+    se, level = np.sqrt(np.diag(err.cov)[channels]), np.abs(err.ref_level[channels])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        best = int(np.argmin(np.where(level != 0, se / level, np.inf)))
+    return 0.0, int(len(channels)), float(err.dof[channels][best])
+
+
+def rescale_mdb(mdb: float, joint: float, rank: float, dof: float, alpha_from: float, alpha_to: float,
+                power: float = 0.8) -> float:
+    """`minimum_detectable_bias` at level `alpha_to` from its value `mdb` at `alpha_from`, with the
+    `mdb_shape` of its job: ``mdb sqrt(lambda(alpha_to) / lambda(alpha_from))`` for the joint test
+    (the non-centrality solves power = `power`), the ratio of ``t_isf(level/2) + t_ppf(power)`` at the
+    channels' Šidák levels otherwise (exact for the channel of the smallest MDB)."""
+    if not (math.isfinite(mdb) and mdb > 0 and rank >= 1):
+        return mdb
+    rank = int(rank)
+    if joint:
+        return mdb * math.sqrt(detectable_noncentrality(float(alpha_to), float(power), rank, float(dof))
+                               / detectable_noncentrality(float(alpha_from), float(power), rank, float(dof)))
+
+    def shift(alpha):
+        return stats.t.isf(sidak_level(alpha, rank) / 2, dof) + stats.t.ppf(power, dof)
+    return mdb * float(shift(alpha_to) / shift(alpha_from))

@@ -19,22 +19,24 @@ import numpy as np
 from skimage.metrics import structural_similarity
 
 from metrics import bias, variance_verdict
+from metrics.constant import CONSTANT_SAMPLES
 from metrics.flip import flip_map, map_mean
 from metrics.timing import TIMING_NAMES, timing
 from metrics.uniformity import UNIFORMITY_NAMES, uniformity
 
 RELMSE_EPSILON = 1e-2   # SPEC §6: relMSE = mean (img - ref)^2 / (ref^2 + eps)
-BIAS_ALPHA = 0.01       # level of a job's bias test (and, through Holm in the store, of a whole run)
+BIAS_ALPHA = bias.BIAS_ALPHA  # level of a job's bias test (and, through Holm in the store, of a whole run)
 CI_LEVEL = 0.95         # two-sided confidence level of the bias interval
 SSIM_SIGMA = 1.5        # SPEC §6, skimage Gaussian window
 SSIM_MIN_SIZE = 11      # skimage's window for sigma 1.5: 2 * int(3.5 * 1.5 + 0.5) + 1
 TONEMAP_PERCENTILE = 99.0
 MIN_PIXEL_TEST_SPP = 1024  # below, no per-pixel t test in the significance map (t_testable)
 MIN_EFFECTIVE_SAMPLES = 100  # pixel-channels with fewer (mean^2 / var) are not t-tested
-CONSTANT_SAMPLES = 1e-12  # a variance below (1e-12 mean)^2 is rounding: the samples were all equal
 
 METRIC_NAMES = ("variance_mean", "bias", "bias_ci_low", "bias_ci_high", "bias_stderr", "bias_p_sidak",
-                "bias_p_run", "bias_detected", "bias_mdb", "bias_batches", "bias_skewness", "variance_finite", "tail_index",
+                "bias_p_run", "bias_detected", "bias_mdb", "bias_batches", "bias_skewness", "bias_effective",
+                "bias_constant", "bias_test_joint", "bias_test_rank", "bias_test_dof", "broken_nan", "broken_inf",
+                "variance_finite", "tail_index",
                 "tail_index_low", "tail_index_high", "max_sample_ratio", "min_denominator", "rmse", "relmse",
                 "ssim", "flip", "ttuv", "seconds", "probe_rays_per_s", "nan_count", "inf_count") \
     + UNIFORMITY_NAMES + TIMING_NAMES
@@ -75,9 +77,13 @@ def bias_metrics(result, ref: np.ndarray, mask: np.ndarray, ref_var: np.ndarray 
     channels' covariance in ``se``. ``bias_p_run`` is the
     p-value of a run of this one job (the store Holm-adjusts it over a run); ``bias_detected``
     is ``bias_p_run < alpha``, NaN (not testable) when the variance verdict is infinite. With
-    too few effective samples or a skewed error (`metrics.bias.testable`) only ``bias`` and
-    ``bias_skewness`` (the error's skewness under the null) are given.
-    ``bias_mdb`` is the relative bias detected with 80% power at level `alpha`.
+    too few effective samples or a skewed error (`metrics.bias.testable`) only ``bias``,
+    ``bias_effective`` (the image mean's effective samples) and ``bias_skewness`` (the error's
+    skewness under the null) are given, unless pixels whose samples did not vary miss the exact
+    value (``bias_constant`` pixel-channels, metrics.constant): their bound is then the p-value.
+    ``bias_mdb`` is the relative bias detected with 80% power at level `alpha`; ``bias_test_joint``,
+    ``bias_test_rank`` and ``bias_test_dof`` (`metrics.bias.mdb_shape`) let the store give it at the
+    run-level verdict's level (``bias_mdb_run``).
     """
     err = bias.image_error(result.mean, result.var, ref, mask, result.spp, ref_var,
                            getattr(result, "batches", None), getattr(result, "cov", None),
@@ -86,16 +92,21 @@ def bias_metrics(result, ref: np.ndarray, mask: np.ndarray, ref_var: np.ndarray 
         d = _masked(result.mean, mask) - _masked(ref, mask)
         return {"bias": float(d.mean()) if d.size and np.all(np.isfinite(d)) else math.nan}
     b = float(err.d.mean())
+    out = {"bias": b, "bias_batches": float(err.batches), "bias_skewness": err.skewness,
+           "bias_effective": err.effective, "bias_constant": float(err.constant)}
     p = bias.p_value(err)
     if math.isnan(p):  # too few effective samples or too skewed: the test's law does not hold
-        return {"bias": b, "bias_batches": float(err.batches), "bias_skewness": err.skewness}
-    se, q = bias.interval(err, level)
+        return out
     testable = variance_finite != 0.0
-    return {"bias": b, "bias_ci_low": b - q * se, "bias_ci_high": b + q * se, "bias_stderr": se,
-            "bias_p_sidak": p, "bias_p_run": p if testable else math.nan,
-            "bias_detected": float(p < alpha) if testable else math.nan,
-            "bias_mdb": bias.minimum_detectable_bias(err, alpha), "bias_batches": float(err.batches),
-            "bias_skewness": err.skewness}
+    out.update(bias_p_sidak=p, bias_p_run=p if testable else math.nan,
+               bias_detected=float(p < alpha) if testable else math.nan)
+    if not bias.testable(err):  # judged by its constant pixels alone: no interval, no MDB
+        return out
+    se, q = bias.interval(err, level)
+    joint, rank, dof = bias.mdb_shape(err)
+    return dict(out, bias_ci_low=b - q * se, bias_ci_high=b + q * se, bias_stderr=se,
+                bias_mdb=bias.minimum_detectable_bias(err, alpha), bias_test_joint=joint,
+                bias_test_rank=float(rank), bias_test_dof=dof)
 
 
 def variance_metrics(result, mask: np.ndarray) -> dict:
@@ -200,6 +211,23 @@ def nonfinite_counts(mean: np.ndarray, var: np.ndarray, spp: int) -> tuple[int, 
     return sum(int(np.isnan(a).sum()) for a in arrays), sum(int(np.isinf(a).sum()) for a in arrays)
 
 
+def broken_pixels(mean: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> tuple[int, int]:
+    """Masked pixels whose estimate is NaN (in any channel) or else infinite where the reference is
+    finite in every channel: a job with any is *broken* (SPEC §6), a failure and never a metric."""
+    mean = np.asarray(mean, dtype=np.float64)
+    where = np.asarray(mask, dtype=bool) & np.isfinite(np.asarray(ref, dtype=np.float64)).all(axis=-1)
+    nan = where & np.isnan(mean).any(axis=-1)
+    inf = where & ~nan & np.isinf(mean).any(axis=-1)
+    return int(nan.sum()), int(inf.sum())
+
+
+def broken_text(row) -> str | None:
+    """``broken: N NaN, M Inf pixels`` for a metrics row (dict or Series) with broken pixels, else None."""
+    nan, inf = (float(row.get(k, math.nan) or 0.0) for k in ("broken_nan", "broken_inf"))
+    nan, inf = (0.0 if math.isnan(v) else v for v in (nan, inf))
+    return f"broken: {int(nan)} NaN, {int(inf)} Inf pixels" if nan or inf else None
+
+
 def job_metrics(result, reference_mean: np.ndarray | None, mask: np.ndarray,
                 reference_var: np.ndarray | None = None) -> dict[str, float]:
     """Every metric of one job, keyed by the names of docs/ARCHITECTURE.md (`job_metrics_and_maps`'s
@@ -228,7 +256,9 @@ def job_metrics_and_maps(result, reference_mean: np.ndarray | None, mask: np.nda
     -------
     dict[str, float]
         One float per name in `METRIC_NAMES`; ``bias_detected`` is 0.0 or 1.0
-        (NaN where the test is undefined or the variance is not finite).
+        (NaN where the test is undefined or the variance is not finite). ``broken_nan`` and
+        ``broken_inf`` count the pixels of `broken_pixels`; with any, the comparisons, the bias test
+        and the efficiency are NaN (the job is broken, a failure).
     dict[str, ndarray]
         ``flip``: the HDR-FLIP map (H, W) whose masked mean is the ``flip`` metric, 0 outside the
         mask (the EXR channel ``flip``, bssrdf_api.exr); empty without a reference, with a black one or an empty mask.
@@ -243,6 +273,11 @@ def job_metrics_and_maps(result, reference_mean: np.ndarray | None, mask: np.nda
     out.update(uniformity(result.mean, result.var, mask, result.spp), **timing(result))
     maps = {}
     if reference_mean is not None:
+        nan_pixels, inf_pixels = broken_pixels(result.mean, reference_mean, mask)
+        out.update(broken_nan=float(nan_pixels), broken_inf=float(inf_pixels))
+        if nan_pixels or inf_pixels:  # a failure, never a number: no comparison, no efficiency
+            out.update(variance_mean=math.nan, ttuv=math.nan)
+            return out, maps
         out.update(bias_metrics(result, reference_mean, mask, reference_var, out["variance_finite"]))
         error = flip_map(result.mean, reference_mean, mask)
         out.update(rmse=rmse(result.mean, reference_mean, mask), relmse=relmse(result.mean, reference_mean, mask),

@@ -20,6 +20,7 @@ from PIL import Image
 from scipy import stats
 
 from bssrdf_api.exr import read_exr, split_channels, split_flip
+from metrics.constant import constant_bound, constant_off
 from metrics.job import RELMSE_EPSILON, t_testable
 from metrics.sidak import sidak_level
 
@@ -64,6 +65,7 @@ class BiasMap:
     alpha_pixel: float    # the per-test level after Šidák correction
     tests: int            # pixel-channels tested
     untested: int         # masked pixel-channels not tested (zero or non-finite variance)
+    constant: int = 0     # pixel-channels marked because their samples did not vary yet miss the exact value
 
 
 def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int | None = None) -> BiasMap:
@@ -82,6 +84,12 @@ def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int |
     equal: at low spp as likely a run of zeros near a shadow edge as a deterministic error) or,
     given ``spp``, when `metrics.job.t_testable` finds too few effective samples for a t test
     (the rule of the bias metric). The error map still shows it.
+
+    Against an exact reference (``var_ref`` None, ``spp`` given), when no pixel-channel can be t-tested
+    (a black image: as the job's test, `metrics.bias.p_value`, which then rests on them), the
+    pixel-channels whose samples did not vary yet miss the exact value (`metrics.constant.constant_off`)
+    are marked, and counted in ``constant``, when their bound is below ``alpha``. A black image of a
+    sampler that never reaches the light is marked wherever the exact value is not 0.
     """
     var_total = var + (0.0 if var_ref is None else var_ref)
     diff = mean - ref
@@ -89,17 +97,22 @@ def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int |
     if spp is not None:
         tested &= t_testable(mean, var, spp)  # the same pixels as the bias metric tests
     m = int(tested.sum())
+    off = np.zeros_like(tested)
+    if var_ref is None and spp is not None and m == 0:
+        off = constant_off(mean, var, ref, mask, spp)
+        if not constant_bound(mean, ref, off, mask, spp) < alpha:
+            off[:] = False
     alpha_pixel = sidak_level(alpha, m)
     with np.errstate(divide="ignore", invalid="ignore"):
         z = np.where(tested, diff / np.sqrt(np.where(tested, var_total, 1.0)), 0.0)
     tail = stats.t(df=spp - 1).sf if spp is not None and spp >= 2 else stats.norm.sf
-    significant = (2 * tail(np.abs(z)) < alpha_pixel) & tested
+    significant = ((2 * tail(np.abs(z)) < alpha_pixel) & tested) | off
     # a pixel is marked with the sign of its most significant channel
     channel = np.argmax(np.where(significant, np.abs(z), -1.0), axis=-1)[..., None]
     signed = np.take_along_axis(diff, channel, axis=-1)[..., 0]
     sign = np.where(significant.any(axis=-1), np.sign(signed), 0).astype(np.int8)
-    untested = int((mask[..., None] & ~tested).sum())
-    return BiasMap(z=z, sign=sign, alpha_pixel=alpha_pixel, tests=m, untested=untested)
+    untested = int((mask[..., None] & ~tested & ~off).sum())
+    return BiasMap(z=z, sign=sign, alpha_pixel=alpha_pixel, tests=m, untested=untested, constant=int(off.sum()))
 
 
 def encode_array(a: np.ndarray, dtype=np.float32) -> str:

@@ -13,8 +13,9 @@ else is refused with `InputError` and left untouched.
 Metric names are data: any name a worker writes becomes a column. One column
 is derived when results are read, so that a resumed run stays right: the
 run-level ``bias_p_run``, Holm's adjustment of the jobs' ``bias_p_sidak`` over
-the run's compared jobs whose variance is not judged infinite, and
-``bias_detected = bias_p_run < RUN_ALPHA`` (docs/statistics.md).
+the run's compared jobs whose variance is not judged infinite,
+``bias_detected = bias_p_run < RUN_ALPHA``, and ``bias_mdb_run``, the relative bias that verdict
+detects with 80% power at the Holm level it applied to the job (`holm_levels`; docs/statistics.md).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from bssrdf_api.errors import InputError
+from metrics.bias import BIAS_ALPHA, rescale_mdb
 
 APPLICATION_ID = 0x42535344  # "BSSD": marks an SQLite file as a bssrdf-bench store
 BUSY_TIMEOUT_MS = 60_000
@@ -228,9 +230,24 @@ def holm(p: np.ndarray) -> np.ndarray:
     return out
 
 
+def holm_levels(p: np.ndarray, alpha: float) -> np.ndarray:
+    """The level Holm's step-down applies to each p-value: ``alpha / (m - k + 1)`` for the job of rank
+    ``k`` (smallest first) among the rejected ones, and for every other job the level of the step at
+    which the procedure stopped, ``alpha / (m - R)`` with ``R`` rejections (the level a job's p-value
+    must beat to be the next rejection)."""
+    p = np.asarray(p, dtype=np.float64)
+    m = len(p)
+    rank = np.empty(m, dtype=int)
+    rank[np.argsort(p, kind="stable")] = np.arange(m)
+    rejected = int(np.sum(holm(p) < alpha))
+    return alpha / (m - np.minimum(rank, rejected))
+
+
 def run_verdicts(metrics: pd.DataFrame, alpha: float = RUN_ALPHA) -> pd.DataFrame:
     """Add ``bias_p_run`` (Holm over the jobs with a finite ``bias_p_sidak`` whose ``variance_finite``
-    is not 0) and ``bias_detected = bias_p_run < alpha`` (NaN: not tested or not testable)."""
+    is not 0), ``bias_detected = bias_p_run < alpha`` (NaN: not tested or not testable) and
+    ``bias_mdb_run``: ``bias_mdb`` (at the job's own level `BIAS_ALPHA`) rescaled to the job's
+    `holm_levels` level (`metrics.bias.rescale_mdb`; NaN for results stored without the test's shape)."""
     if "bias_p_sidak" not in metrics.columns:
         return metrics
     out = metrics.copy()
@@ -239,6 +256,13 @@ def run_verdicts(metrics: pd.DataFrame, alpha: float = RUN_ALPHA) -> pd.DataFram
     out["bias_p_run"] = np.nan
     out.loc[tested, "bias_p_run"] = holm(out.loc[tested, "bias_p_sidak"].to_numpy())
     out["bias_detected"] = np.where(tested, (out["bias_p_run"] < alpha).astype(float), np.nan)
+    out["bias_mdb_run"] = np.nan
+    shape = ["bias_mdb", "bias_test_joint", "bias_test_rank", "bias_test_dof"]
+    if tested.any() and all(c in out.columns for c in shape):
+        levels = holm_levels(out.loc[tested, "bias_p_sidak"].to_numpy(), alpha)
+        rows = out.loc[tested, shape].to_numpy()
+        out.loc[tested, "bias_mdb_run"] = [rescale_mdb(mdb, joint, rank, dof, BIAS_ALPHA, level)
+                                           for (mdb, joint, rank, dof), level in zip(rows, levels)]
     return out
 
 

@@ -114,7 +114,8 @@ def grid_data(labels: list[str], images: list, spps: list[int], alpha: float) ->
                 refs[ref_bytes] = len(refs)
             item.update(ref=refs[ref_bytes], err=encode_array(np.where(im.mask, err, 0.0), np.float16),
                         sig=encode_array(bm.sign, np.int8), sigCount=int(np.count_nonzero(bm.sign)),
-                        alphaPixel=bm.alpha_pixel, pixels=int(im.mask.sum()), untested=bm.untested)
+                        alphaPixel=bm.alpha_pixel, pixels=int(im.mask.sum()), untested=bm.untested,
+                        constant=bm.constant)
             fmap = im.flip if im.flip is not None else flip_map(im.mean, im.ref, im.mask)  # None: a black reference
             item.update(flip=encode_array(np.where(im.mask, 0.0 if fmap is None else fmap, 0.0), np.float16))
             errors.append(np.abs(err[im.mask]))
