@@ -107,7 +107,7 @@ def image_error(mean, var, ref, mask, spp, ref_var=None, batches=None, cov=None,
     if err is not None and ref_var is None:
         err.skewness = error_skewness(mean, var, m3, ref, mask, spp)
         off = constant_off(mean, var, ref, mask, spp)
-        err.constant, err.constant_p = int(off[np.asarray(mask, dtype=bool)].sum()), constant_bound(mean, ref, off, mask, spp)
+        err.constant, err.constant_p = int(off[np.asarray(mask, dtype=bool)].sum()), constant_bound(mean, var, ref, off, mask, spp)
     return err
 
 

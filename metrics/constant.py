@@ -13,20 +13,23 @@ variance ``s_i^2``. A pixel whose ``spp`` samples all equal ``c_i != r_i`` had e
 side of ``r_i`` at distance ``e_i = |r_i - c_i|``; by Cantelli's inequality a sample lies beyond
 ``c_i`` with probability ``q_i >= e_i^2 / (e_i^2 + s_i^2)``, so the chance of the whole set ``C`` of
 such pixels is at most ``exp(-spp sum_C q_i)`` (pixels are independent). By Cauchy-Schwarz
-``sum_C q_i >= (sum_C e_i)^2 / sum_C (e_i^2 + s_i^2)``, and ``sum_C s_i^2 <= sum_all s_i^2 =
-spp (sum_all r_i)^2 / E``, with ``E`` the image mean's effective samples (``mean^2 / variance of
-the mean``, as `metrics.bias`). So, for any estimator with at least ``E`` effective samples,
+``sum_C q_i >= (sum_C e_i)^2 / sum_C (e_i^2 + s_i^2)``. The constant pixels' own variance is not
+seen; it is taken as at most ``V = max(spp sum_all var_i, spp (sum_all r_i)^2 / E)``: the per-sample
+variance the whole image shows (``var``: of each pixel's mean), or what an estimator of ``E``
+effective samples (``mean^2 / variance of the mean``, as `metrics.bias`) has, whichever is more. So
 
-    p <= exp(-S),  S = spp (sum_C e_i)^2 / (sum_C e_i^2 + spp (sum_all r_i)^2 / E),
+    p <= exp(-S),  S = spp (sum_C e_i)^2 / (sum_C e_i^2 + V),
 
-per channel, the smallest over channels (every channel's pixels must stay constant). The bound
-assumes ``E >= BLIND_EFFECTIVE`` (100): it cannot tell a biased sampler from an unbiased one that
-expects fewer than ~100 informative samples in the whole image (the 1 mm cube under a 353 mm
-Gaussian at 256 spp expects 0.2 hits, a black image: it reads biased, docs/statistics.md). A black
-image of a sampler that should see the light gets ``S ~ BLIND_EFFECTIVE``, ``p ~ 4e-44``: flagged in
-any run. Constant pixels holding a share ``s`` of the image's exact mass get ``S ~ 100 s^2``
-(the lit plane under axis `normal`: pixels at a shadow's edge whose 256 samples missed a 5e-4 share
-of their kernel in the shadow: ``p ~ 1``). Measured false-positive rate and power: docs/statistics.md, tests/test_constant_pixels.py.
+per channel, the smallest over channels (every channel's pixels must stay constant), with
+``E = BLIND_EFFECTIVE`` (100). A black image of a sampler that should see the light gets
+``S ~ 100``, ``p ~ 4e-44``: flagged in any run. An image whose few hits show a large variance (3
+hits in 4096 samples of a kernel far larger than the object) gets ``S`` below 1: no alarm. The
+bound cannot tell a biased sampler from an unbiased one that expects fewer than ~100 informative
+samples in the whole image and found none: the 1 mm cube under a 353 mm Gaussian at 256 spp expects
+0.2 hits, renders black and reads biased (docs/statistics.md). Constant pixels holding a share
+``s`` of the image's exact mass get ``S ~ 100 s^2`` at most (the lit plane under axis `normal`:
+pixels at a shadow's edge whose 256 samples missed a 5e-4 share of their kernel: ``p ~ 1``).
+Measured false-positive rate and power: docs/statistics.md, tests/test_constant_pixels.py.
 """
 
 from __future__ import annotations
@@ -60,9 +63,9 @@ def constant_off(mean, var, ref, mask, spp: int) -> np.ndarray:
         return constant_pixels(mean, var, mask, spp) & np.isfinite(ref) & (np.abs(mean - ref) > tolerance)
 
 
-def constant_bound(mean, ref, off, mask, spp: int, effective: float = BLIND_EFFECTIVE) -> float:
+def constant_bound(mean, var, ref, off, mask, spp: int, effective: float = BLIND_EFFECTIVE) -> float:
     """The p-value bound ``exp(-max_c S_c)`` of the module docstring for the pixel-channels `off`
-    (`constant_off`); 1.0 when there are none."""
+    (`constant_off`), ``var`` the variance of each pixel's mean; 1.0 when there are none."""
     mask = np.asarray(mask, dtype=bool)
     off = np.asarray(off, dtype=bool)
     if not off[mask].any():
@@ -70,7 +73,9 @@ def constant_bound(mean, ref, off, mask, spp: int, effective: float = BLIND_EFFE
     mean, ref = np.asarray(mean, dtype=np.float64), np.asarray(ref, dtype=np.float64)
     e = np.where(off, np.abs(mean - ref), 0.0)[mask]        # (n, 3)
     total = np.abs(ref[mask]).sum(axis=0)                     # sum_all r_i (exact values are >= 0)
+    shown = spp * np.where(np.isfinite(var), var, 0.0)[mask].sum(axis=0)
+    v = np.maximum(shown, spp * total**2 / effective)
     mass, square = e.sum(axis=0), (e * e).sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(mass > 0, spp * mass**2 / (square + spp * total**2 / effective), 0.0)
+        s = np.where(mass > 0, spp * mass**2 / (square + v), 0.0)
     return math.exp(-float(np.max(s)))

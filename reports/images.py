@@ -100,7 +100,7 @@ def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int |
     off = np.zeros_like(tested)
     if var_ref is None and spp is not None and m == 0:
         off = constant_off(mean, var, ref, mask, spp)
-        if not constant_bound(mean, ref, off, mask, spp) < alpha:
+        if not constant_bound(mean, var, ref, off, mask, spp) < alpha:
             off[:] = False
     alpha_pixel = sidak_level(alpha, m)
     with np.errstate(divide="ignore", invalid="ignore"):
