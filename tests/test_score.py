@@ -155,3 +155,23 @@ def test_flip_ignores_pixels_the_camera_does_not_see():
     other[~mask] = 100.0
     assert flip(test, ref, mask) == flip(other, ref, mask)
     assert flip_map(test, ref * 0, mask) is None
+
+
+@pytest.mark.parametrize("nan, inf", [(np.nan, np.nan), (np.inf, 1.0)])
+def test_a_nan_or_inf_image_is_broken_and_fails_with_fail_on_bias(images, tmp_path, nan, inf):
+    """NaN (or Inf) in every pixel the camera sees: "broken", no metric computed from it (FLIP, relMSE
+    and the bias are null); exit 0 as scored, 1 with --fail-on-bias; an unbiased image exits 0 with it
+    and the 3% brighter one 1."""
+    d, scene = images
+    image = _bad(tmp_path, "nan.exr", {"R": np.full((16, 16), nan), "G": np.full((16, 16), inf), "B": np.ones((16, 16))})
+    args = (image, "--scene", scene, "--profile", "skin")
+    out = score_json(*args)
+    seen = out["pixels"]
+    assert out["verdict"] == (f"broken: {seen} NaN, 0 Inf pixels" if np.isnan(nan) else f"broken: 0 NaN, {seen} Inf pixels")
+    assert all(out["metrics"][k] is None for k in ("flip", "relmse", "rmse", "ssim", "bias", "bias_detected"))
+    done = bench("score", *args)
+    assert done.returncode == 0 and "broken: " in done.stdout.splitlines()[0]
+    assert bench("score", *args, "--fail-on-bias").returncode == 1
+    for name, code in (("plain", 0), ("scaled", 1)):
+        assert bench("score", d / f"{name}.exr", "--scene", scene, "--profile", "skin", "--spp", SPP,
+                     "--fail-on-bias").returncode == code

@@ -8,7 +8,9 @@ test needs them). Optional ``batch.<b>.R/G/B`` channels (bssrdf_api.exr) give
 the bias test its batch means; they need ``--spp`` (or the ``spp`` of a
 harness-written header), the samples per pixel, to know each batch's count.
 ``--store`` records the image as the one job of a run of its own, so that
-``report`` shows it. docs/external.md.
+``report`` shows it. An image with NaN or Inf pixels where the reference is finite is *broken*
+(metrics.job.broken_pixels): no metric is computed from it. ``--fail-on-bias`` exits 1 when the
+image is biased or broken, for a renderer's own CI (docs/external.md).
 """
 
 from __future__ import annotations
@@ -29,14 +31,15 @@ from bssrdf_api.scene import load_scene
 from bssrdf_bench.options import add_scene_profile
 from reference.profile import parse_profile
 from reference.render import primary_hits
-from metrics.job import job_metrics_and_maps
+from metrics.job import broken_text, job_metrics_and_maps
 
 HELP = "score an outside OpenEXR image of a scene's camera view against the exact value or a ground truth"
+EXIT_BIASED = 1  # --fail-on-bias: the image is biased (bias_detected) or broken
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 UNKNOWN_SPP = 2  # the variance-channel test needs spp >= 2; spp itself matters only to batch means
 SHOWN = ("bias", "bias_p_sidak", "bias_p_run", "bias_detected", "bias_mdb", "bias_batches", "bias_skewness",
-         "variance_finite",
-         "relmse", "rmse", "ssim", "flip", "variance_mean", "nan_count", "inf_count")
+         "bias_constant", "variance_finite",
+         "relmse", "rmse", "ssim", "flip", "variance_mean", "nan_count", "inf_count", "broken_nan", "broken_inf")
 NO_VARIANCE = "no var.R var.G var.B channels: error metrics only; the bias test needs the variance of each pixel's mean"
 
 
@@ -51,6 +54,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--store", help="record the image as a job of a run of its own in this results store")
     parser.add_argument("--label", help="the implementation name the stored job gets (with --store)")
+    parser.add_argument("--fail-on-bias", action="store_true",
+                        help=f"exit {EXIT_BIASED} when the image is biased or broken (default: exit 0 once scored)")
 
 
 def _check_args(args) -> None:
@@ -217,17 +222,31 @@ def _text(value) -> str:
     return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
+def verdict(m: dict) -> str:
+    """One word for the image: ``broken: …`` (metrics.job.broken_text), ``biased``, ``no bias detected``
+    or ``not tested`` (no p-value: see the notes and docs/statistics.md)."""
+    broken = broken_text(m)
+    if broken:
+        return broken
+    if m.get("bias_detected") == 1:
+        return "biased"
+    return "no bias detected" if m.get("bias_detected") == 0 else "not tested"
+
+
 def run(args) -> int:
     scored = score(args)
     stored = store_job(args, scored) if args.store else None
     m = scored["metrics"]
     shown = {name: m[name] for name in SHOWN if name in m}
+    said = verdict(m)
+    failed = args.fail_on_bias and (said == "biased" or said.startswith("broken"))
     if args.json:
-        print(json.dumps({"metrics": _json(shown), "bias_ci": _json([m["bias_ci_low"], m["bias_ci_high"]]),
+        print(json.dumps({"verdict": said, "metrics": _json(shown),
+                          "bias_ci": _json([m["bias_ci_low"], m["bias_ci_high"]]),
                           "pixels": scored["pixels"], "spp": scored["spp"], "notes": scored["notes"],
                           "run_id": stored[0] if stored else None, "job_key": stored[1] if stored else None}))
-        return 0
-    print(f"{args.image}: {scored['pixels']} pixels scored against {scored['reference'].identity}")
+        return EXIT_BIASED if failed else 0
+    print(f"{args.image}: {scored['pixels']} pixels scored against {scored['reference'].identity}: {said}")
     for name, value in shown.items():
         extra = f"  [{_text(m['bias_ci_low'])}, {_text(m['bias_ci_high'])}]" if name == "bias" else ""
         print(f"  {name:15s} {_text(value)}{extra}")
@@ -235,4 +254,4 @@ def run(args) -> int:
         print(f"note: {note}")
     if stored:
         print(f"stored as run {stored[0]} in {args.store}")
-    return 0
+    return EXIT_BIASED if failed else 0
