@@ -37,7 +37,8 @@ from reports.html.model_error import model_error_grids
 from reports.html.noise import noise_section
 from reports.html.performance import performance
 from reports.html.speed import speed_section
-from reports.html.tables import json_summary, metrics_table, peers_table, stability_table, summary_table
+from reports.html.tables import (json_summary, metrics_table, peers_table, stability_table, summary_table,
+                                  verdict_counts)
 from reports.html.templates import render
 from reports.images import COLOUR_MAPS, colour_bar_png
 from reports.perf_history import Rule
@@ -276,7 +277,8 @@ def build_page(ctx: ReportContext, processes: int = REPORT_PROCESSES) -> str:
     return render("page.html", run=ctx.run, sections=sections, scripts=list(ctx.scripts),
                   banner=banner(ctx.comparison, ctx.baseline_id),
                   header=render("header.html", run=ctx.run, results=ctx.results, baseline_id=ctx.baseline_id,
-                                subjects=ctx.subjects, failed=int((ctx.results["status"] != "ok").sum())),
+                                subjects=ctx.subjects, failed=int((ctx.results["status"] != "ok").sum()))
+                              + verdict_counts(ctx.results),
                   written=datetime.now(timezone.utc).isoformat(timespec="seconds"))
 
 

@@ -130,15 +130,47 @@ def test_previous_baseline_is_the_newest_complete_run(tmp_path):
 
 
 def test_a_skewed_job_reads_not_testable_skewed():
-    """A job the skewness guard held back (no verdict, skewness above `SKEWNESS_MAX`) says so and why;
-    one below the level with no verdict is a plain dash, and a verdict is shown as it is."""
+    """A job the skewness guard held back (no verdict, skewness above `SKEWNESS_MAX`) says so, and in its
+    tooltip the spp at which it would be testable (g falls as 1/sqrt(spp): 25x at 5x the guard); a
+    verdict is shown as it is, "no" with the run-level MDB."""
     from metrics.bias import SKEWNESS_MAX
     from reports.html.templates import environment
 
     cells = environment().from_string('{% from "macros.html" import verdict %}'
-                                      "{{ verdict(nan, none, high) }}|{{ verdict(nan, none, low) }}|{{ verdict(1.0, 1.0, high) }}")
-    skewed, plain, biased = cells.render(nan=float("nan"), high=5 * SKEWNESS_MAX, low=SKEWNESS_MAX / 2).split("|")
-    assert "not testable: skewed (g = 0.5)" in skewed and plain == "<td>—</td>" and "biased" in biased
+                                      "{{ verdict(skewed) }}|{{ verdict(unbiased) }}|{{ verdict(biased) }}")
+    skewed, unbiased, biased = cells.render(
+        skewed={"spp": 16, "bias": 0.1, "bias_skewness": 5 * SKEWNESS_MAX, "bias_effective": 500.0},
+        unbiased={"spp": 16, "bias_p_sidak": 0.3, "bias_detected": 0.0, "bias_mdb_run": 0.012, "bias_effective": 500.0},
+        biased={"spp": 16, "bias_p_sidak": 1e-9, "bias_detected": 1.0, "bias_mdb": 0.01}).split("|")
+    assert "not testable: skewed (g = 0.5)" in skewed and "testable with about 400 spp" in skewed
+    assert "no (MDB 1.20%)" in unbiased and ">biased<" in biased
+
+
+def test_every_reason_for_not_testable_is_counted_with_its_remedy():
+    """The headline and "At a glance" count the jobs held back by each reason, the broken ones among
+    the failures; each held-back job says what would make it testable."""
+    import pandas as pd
+
+    from reports.html.tables import glance_row, verdict_counts
+
+    base = {"impl": "embree", "status": "ok", "spp": 64, "bias": 0.0, "exact_path": "cache/x.exr"}
+    rows = [dict(base, strategy="skew", bias_skewness=0.2, bias_effective=900.0),
+            dict(base, strategy="inf", bias_p_sidak=0.5, variance_finite=0.0),
+            dict(base, strategy="few", bias_p_sidak=0.9, bias_detected=0.0, bias_effective=2.5),
+            dict(base, strategy="noref", bias=float("nan"), exact_path=None),
+            dict(base, strategy="nan", broken_nan=3.0, broken_inf=1.0),
+            dict(base, strategy="black", bias_p_sidak=1e-44, bias_detected=1.0, bias_constant=480.0, bias_effective=0.0),
+            dict(base, strategy="fine", bias_p_sidak=0.4, bias_detected=0.0, bias_mdb_run=0.02, bias_effective=1e4),
+            dict(base, strategy="crash", status="failed")]
+    g = glance_row(0, "slab", [pd.Series(r) for r in rows])
+    assert g["failed"] == 2 and g["broken"] == ["embree · nan: broken: 3 NaN, 1 Inf pixels"]
+    assert g["biased"] == ["embree · black"] and g["untestable_count"] == 4
+    assert list(g["untestable"]) == ["skewed", "variance not finite", "too few effective samples", "no reference"]
+    assert "about 256 spp" in g["untestable"]["skewed"][0] and "about 256 spp" in g["untestable"]["too few effective samples"][0]
+    html = verdict_counts(pd.DataFrame(rows))
+    for text in ("1 biased", "1 no bias detected", "2 failed", "1 broken", "4 not testable", "skewed 1",
+                 "variance not finite 1", "too few effective samples 1", "no reference 1"):
+        assert text in html, (text, html)
 
 
 def test_the_page_is_the_same_whether_its_parts_are_built_in_one_process_or_two(tmp_path):

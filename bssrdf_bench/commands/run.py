@@ -23,7 +23,7 @@ def add_arguments(parser):
     parser.add_argument("--no-report", action="store_true",
                         help="do not write the run's report (`make nightly` writes its own, against the previous run)")
     parser.add_argument("--json", action="store_true",
-                        help='print one JSON object {"run_id", "jobs", "failed", "store", "report"} at the end')
+                        help='print one JSON object {"run_id", "jobs", "failed", "broken", "store", "report"} at the end')
 
 
 def _check(args):
@@ -53,13 +53,21 @@ def _report(store_path: Path, run_id: str) -> str | None:
     return str(path or out_dir)
 
 
+def broken_jobs(results) -> int:
+    """Jobs whose image is broken (NaN or Inf pixels where the reference is finite): failures."""
+    counts = [results[c].fillna(0) for c in ("broken_nan", "broken_inf") if c in results]
+    return int((sum(counts) > 0).sum()) if counts else 0
+
+
 def summary_table(results) -> str:
-    """Per (impl, strategy): job count, failures and the mean of the main metrics."""
+    """Per (impl, strategy): job count, failures (broken images among them) and the mean of the main metrics."""
     if results.empty:
         return "(no jobs)"
-    results = results.assign(failed=results["status"].eq("failed"))
+    broken = sum(results[c].fillna(0) for c in ("broken_nan", "broken_inf") if c in results) > 0
+    results = results.assign(broken=broken, failed=results["status"].eq("failed") | broken)
     table = results.groupby(["impl", "strategy"], dropna=False).agg(
-        jobs=("job_key", "size"), failed=("failed", "sum"), variance_mean=("variance_mean", "mean"),
+        jobs=("job_key", "size"), failed=("failed", "sum"), broken=("broken", "sum"),
+        variance_mean=("variance_mean", "mean"),
         relmse=("relmse", "mean"), ssim=("ssim", "mean"), bias_detected=("bias_detected", "sum"),
         seconds=("seconds", "sum"))
     return table.to_string(float_format=lambda v: f"{v:.4g}")
@@ -85,14 +93,17 @@ def run(args) -> int:
     finally:
         pool.close()
     report = None if args.no_report else _report(store.path, summary.run_id)
+    results = store.results(summary.run_id)
+    broken = broken_jobs(results)
     if args.json:
         print(json.dumps({"run_id": summary.run_id, "jobs": summary.jobs, "failed": summary.failed,
-                          "store": str(store.path), "report": report}))
+                          "broken": broken, "store": str(store.path), "report": report}))
     else:
         if report is None:
-            print(summary_table(store.results(summary.run_id)))
-        print(f"{summary.jobs} jobs, {summary.failed} failed; results in {store.path}"
+            print(summary_table(results))
+        print(f"{summary.jobs} jobs, {summary.failed + broken} failed"
+              + (f" ({broken} broken: NaN/Inf pixels)" if broken else "") + f"; results in {store.path}"
               + (f", report {report}" if report else "" if args.no_report else " (no report, see above)"))
         print(summary.run_id)
     store.close()
-    return 1 if summary.failed else 0
+    return 1 if summary.failed or broken else 0

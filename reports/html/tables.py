@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 from markupsafe import Markup
 
+from metrics.verdict import REASONS, job_verdict
 from reports.html.format import fmt, value
 from reports.html.templates import render
 
@@ -37,6 +38,7 @@ METRIC_COLUMNS = [
     Column("p (run, Holm)", "bias_p_run"),
     Column("bias?", "bias_detected", cell="verdict"),
     Column("MDB (relative)", "bias_mdb"),
+    Column("MDB (run level)", "bias_mdb_run"),
     Column("variance", "variance_finite", cell="finite"),
     Column("relvar median", "relvar_median"), Column("relvar p99", "relvar_p99"), Column("relvar max", "relvar_max"),
     Column("relMSE", "relmse", "min"),
@@ -110,18 +112,44 @@ def peers_table(rows_by_scene: dict) -> Markup:
     return render("peers_table.html", scenes=scenes, deviations=deviations)
 
 
+def untestable_by_reason(rows) -> dict[str, list[str]]:
+    """The rows not testable for bias, by reason (`metrics.verdict.REASONS`, in that order), as
+    ``impl · strategy`` names with the remedy of each."""
+    out = {}
+    for r in rows:
+        v = job_verdict(r)
+        if v.reason:
+            out.setdefault(v.reason, []).append(f"{r['impl']} · {r['strategy']} ({v.remedy})")
+    return {reason: out[reason] for reason in REASONS if reason in out}
+
+
 def glance_row(index: int, title: str, rows: list) -> dict:
     """One grid at a glance: its most efficient unbiased row (lowest TTUV), the gain over the least
-    efficient unbiased one, the rows with a detected bias (run-level verdict), those not testable
-    because their variance is not finite, and the count of failed rows."""
+    efficient unbiased one, the rows with a detected bias (run-level verdict), those not testable by
+    reason with what would make each testable, and the failed rows (broken images among them)."""
     ok = [r for r in rows if r["status"] == "ok"]
+    broken = [f"{r['impl']} · {r['strategy']}: {job_verdict(r).text}" for r in ok if job_verdict(r).kind == "broken"]
     fair = [r for r in ok if not biased(r) and math.isfinite(value(r, "ttuv")) and value(r, "ttuv") > 0]
     best = min(fair, key=lambda r: value(r, "ttuv")) if fair else None
     worst = max(fair, key=lambda r: value(r, "ttuv")) if fair else None
-    return {"index": index, "title": title, "best": best, "ok": len(ok), "failed": len(rows) - len(ok),
+    untestable = untestable_by_reason(ok)
+    return {"index": index, "title": title, "best": best, "ok": len(ok),
+            "failed": len(rows) - len(ok) + len(broken), "broken": broken,
             "gain": value(worst, "ttuv") / value(best, "ttuv") if fair else None,
             "biased": [f"{r['impl']} · {r['strategy']}" for r in ok if biased(r)],
-            "untestable": [f"{r['impl']} · {r['strategy']}" for r in ok if value(r, "variance_finite") == 0]}
+            "untestable": untestable, "untestable_count": sum(len(v) for v in untestable.values())}
+
+
+def verdict_counts(results) -> Markup:
+    """The headline's counts over every job of a run: biased, no bias detected, failed (broken images
+    among them), and not testable by reason (`metrics.verdict.REASONS`)."""
+    kinds = [job_verdict(r) for _, r in results.iterrows()]
+    count = {k: sum(v.kind == k for v in kinds) for k in ("biased", "unbiased", "broken", "failed")}
+    reasons = {reason: sum(v.reason == reason for v in kinds) for reason in REASONS}
+    untestable = {reason: n for reason, n in reasons.items() if n}
+    return render("verdicts.html", c={"biased": count["biased"], "unbiased": count["unbiased"],
+                                     "broken": count["broken"], "failed": count["failed"] + count["broken"],
+                                     "untestable": untestable, "untestable_count": sum(untestable.values())})
 
 
 def summary_table(grids: list[tuple[int, str, list]]) -> Markup:

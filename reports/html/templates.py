@@ -2,7 +2,7 @@
 
 ``render("name.html", **context)`` returns a `markupsafe.Markup`, so a section's
 HTML can be placed in another template without being escaped twice. Templates
-see the filter ``fmt``, the functions ``value``, ``is_best`` and ``isfinite``
+see the filter ``fmt``, the functions ``value``, ``is_best``, ``isfinite`` and ``verdict_cell``
 (`reports.html.format`) and the bias test's ``skewness_max``; None is written as nothing.
 """
 
@@ -15,7 +15,7 @@ from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescap
 from markupsafe import Markup
 
 from metrics.bias import SKEWNESS_MAX
-from reports.html.format import fmt, is_best, value
+from reports.html.format import fmt, is_best, value, verdict_cell
 
 
 @functools.cache
@@ -24,7 +24,8 @@ def environment() -> Environment:
                       undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
                       finalize=lambda v: "" if v is None else v)
     env.filters["fmt"] = fmt
-    env.globals.update(value=value, is_best=is_best, isfinite=math.isfinite, skewness_max=SKEWNESS_MAX)
+    env.globals.update(value=value, is_best=is_best, isfinite=math.isfinite, skewness_max=SKEWNESS_MAX,
+                       verdict_cell=verdict_cell)
     return env
 
 

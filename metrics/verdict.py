@@ -1,0 +1,85 @@
+"""A job's bias verdict in words, from its stored metrics: what it is, and what would make it testable.
+
+Every job compared with a reference ends in one of: *broken* (NaN or Inf pixels where the reference
+is finite: a failure, `metrics.job.broken_pixels`), *biased* (the run-level verdict
+``bias_detected``), *no bias detected* (with ``bias_mdb_run``, the relative bias that verdict would
+have seen with 80% power), or *not testable* for one of `REASONS`. A not-testable job says what
+would make it testable: the spp at which its skewness (which falls as 1/sqrt(spp)) would be below
+`SKEWNESS_MAX`, or its effective samples (which grow as spp) would reach `MIN_EFFECTIVE_SAMPLES`,
+or the change of strategy or reference it needs. An image of zero variance against a ground truth
+is no reason: the reference's variance carries its test (metrics/bias.py). docs/statistics.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from metrics.bias import MIN_EFFECTIVE_SAMPLES, SKEWNESS_MAX
+from metrics.job import broken_text
+
+SKEWED = "skewed"
+INFINITE = "variance not finite"
+FEW_SAMPLES = "too few effective samples"
+NO_VARIANCE = "no variance"
+NO_REFERENCE = "no reference"
+REASONS = (SKEWED, INFINITE, FEW_SAMPLES, NO_VARIANCE, NO_REFERENCE)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """``kind``: broken, biased, unbiased (no bias detected), not testable or failed; ``text`` what the
+    report's cell says; ``reason`` one of `REASONS` when not testable; ``remedy`` what would make it testable."""
+
+    kind: str
+    text: str
+    reason: str | None = None
+    remedy: str | None = None
+
+
+def _get(row, name) -> float:
+    try:
+        v = float(row.get(name))
+    except (TypeError, ValueError):
+        return math.nan
+    return v
+
+
+def _spp_for(spp: float, factor: float) -> str:
+    need = spp * factor
+    return f"about {int(math.ceil(need)):,} spp" if spp > 0 and math.isfinite(need) else "more samples"
+
+
+def job_verdict(row) -> Verdict:
+    """The verdict of a result row (a dict or pandas Series of the store's columns and metrics)."""
+    if row.get("status", "ok") != "ok":
+        return Verdict("failed", "failed")
+    broken = broken_text(row)
+    if broken:
+        return Verdict("broken", broken)
+    detected, spp = _get(row, "bias_detected"), _get(row, "spp")
+    if detected == 1:
+        constant = _get(row, "bias_constant")
+        held = _get(row, "bias_effective") < MIN_EFFECTIVE_SAMPLES or not math.isfinite(_get(row, "bias_mdb"))
+        return Verdict("biased", f"biased ({int(constant)} px·ch constant, off the exact value)"
+                       if constant > 0 and held else "biased")
+    if _get(row, "variance_finite") == 0:
+        return Verdict("not testable", f"not testable: {INFINITE}", INFINITE,
+                       "a strategy of bounded weights (axis MIS): more samples do not help")
+    skew, effective = _get(row, "bias_skewness"), _get(row, "bias_effective")
+    if math.isnan(_get(row, "bias_p_sidak")) and skew > SKEWNESS_MAX:
+        return Verdict("not testable", f"not testable: {SKEWED} (g = {skew:.2g})", SKEWED,
+                       f"{_spp_for(spp, (skew / SKEWNESS_MAX) ** 2)} (g falls as 1/√spp below {SKEWNESS_MAX})")
+    if effective < MIN_EFFECTIVE_SAMPLES:
+        factor = MIN_EFFECTIVE_SAMPLES / effective if effective > 0 else math.inf
+        return Verdict("not testable", f"not testable: {FEW_SAMPLES} ({effective:.2g})", FEW_SAMPLES,
+                       f"{_spp_for(spp, factor)} ({MIN_EFFECTIVE_SAMPLES} effective samples; they grow as spp)")
+    if detected == 0:
+        mdb = _get(row, "bias_mdb_run")
+        return Verdict("unbiased", "no bias detected" + (f" (MDB {mdb:.2%} at run level)" if math.isfinite(mdb) else ""))
+    reference = row.get("exact_path")
+    if math.isnan(_get(row, "bias")) and not (isinstance(reference, str) and reference):
+        return Verdict("not testable", f"not testable: {NO_REFERENCE}", NO_REFERENCE,
+                       "compare it with the exact value or a ground truth (a suite's compare)")
+    return Verdict("not testable", f"not testable: {NO_VARIANCE}", NO_VARIANCE,
+                   "at least 2 spp, or batch means (bssrdf_api.batches), or var.R var.G var.B channels")
