@@ -14,6 +14,15 @@ from bssrdf_api.errors import InputError
 
 
 def output_file(path, field: str = "--out") -> Path:
+    """`path` as a file a command may write: `writable`, in a folder that exists (a typo in a folder
+    name must not create a tree of folders)."""
+    p = writable(path, field)
+    if not p.absolute().parent.is_dir():
+        raise InputError(field, f"{p.absolute().parent} does not exist (the folder of {path}); create it first")
+    return p
+
+
+def writable(path, field: str = "--out") -> Path:
     """`path` as a file we may write: not a folder, and no file where its folder should be."""
     p = Path(path)
     if p.is_dir():
@@ -25,8 +34,9 @@ def output_file(path, field: str = "--out") -> Path:
 
 
 def atomic_write(path, write, field: str = "--out") -> None:
-    """Call ``write(tmp_path)`` and rename the result to `path` (mode 0666 less the umask)."""
-    path = output_file(path, field)
+    """Call ``write(tmp_path)`` and rename the result to `path` (mode 0666 less the umask), making its
+    folders (the store's image folders; a command's own output is checked by `output_file` first)."""
+    path = writable(path, field)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}", dir=path.parent)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
@@ -60,3 +61,23 @@ def spp_from(args) -> int:
     if args.seed < 0:
         raise InputError("--seed", f"must be >= 0, got {args.seed}")
     return args.spp
+
+
+def existing_path(field: str, path, kind: str = "file") -> Path:
+    """`path` as given, refused in one line (`InputError`) unless it names an existing ``file`` or
+    ``folder``: a path option that names nothing is an error, never an empty result."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError(field, f"{path}: no such {kind}")
+    if (kind == "folder") != p.is_dir():
+        raise InputError(field, f"{path} is {'a file' if kind == 'folder' else 'a folder'}, not a {kind}")
+    return p
+
+
+def existing_parent(field: str, path) -> Path:
+    """`path` to be written, refused unless its parent folder exists (a typo in a folder name must not
+    create a tree of folders)."""
+    p = Path(path)
+    if not p.absolute().parent.is_dir():
+        raise InputError(field, f"{p.absolute().parent} does not exist (the folder of {path}); create it first")
+    return p

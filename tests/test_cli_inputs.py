@@ -95,3 +95,30 @@ def test_bad_strategy_names():
     assert_refused(bench("estimate", "--scene", "plane", "--at", "0,0,0", "--axis", "diagonal"), "--axis")
     assert_refused(bench("estimate", "--scene", "plane", "--at", "0,0,0", "--spp", "1"), "--spp")
     assert_refused(bench("estimate", "--scene", "plane", "--at", "0,0,0", "--seed", "-1"), "--seed")
+
+
+def test_path_options_that_name_nothing_are_refused(tmp_path):
+    """Every path option that names nothing: one line naming the option, exit 2, nothing written
+    (`report --benchmarks /nonexistent` once read "0 series over 0 benchmark sessions", exit 0)."""
+    from suites.store import Store
+
+    store = tmp_path / "s.sqlite"
+    Store(store).start_run("r", "suite", "digest", {})
+    gone = tmp_path / "gone"
+    cases = [
+        (("report", "r", "--store", store, "--out", tmp_path / "site", "--benchmarks", gone), "--benchmarks"),
+        (("report", "r", "--store", store, "--out", tmp_path / "site", "--fit", gone / "fit.json"), "--fit"),
+        (("report", "r", "--store", store, "--out", gone / "site"), "--out"),
+        (("report", "r", "--store", store, "--out", tmp_path / "site", "--baseline", "nope"), "--baseline"),
+        (("report", "r", "--store", gone / "s.sqlite", "--out", tmp_path / "site"), "--store"),
+        (("results", "--run", "r", "--store", gone / "s.sqlite"), "--store"),
+        (("render", "--scene", "plane", "--spp", "2", "--out", gone / "x.exr"), "--out"),
+        (("points", "--scene", "plane", "--out", gone / "x.npz"), "--out"),
+        (("render", "--scene", gone / "scene.toml", "--spp", "2", "--out", tmp_path / "x.exr"), "--scene"),
+        (("render", "--scene", "plane", "--profile", gone / "p.toml", "--spp", "2", "--out", tmp_path / "x.exr"), "--profile"),
+        (("run", gone / "suite.toml", "--store", tmp_path / "t.sqlite"), "SUITE"),
+        (("score", gone / "x.exr", "--scene", "plane"), "IMAGE"),
+    ]
+    for args, field in cases:
+        assert_refused(bench(*args), field)
+    assert not gone.exists() and not (tmp_path / "site").exists() and not (tmp_path / "x.exr").exists()

@@ -33,8 +33,9 @@ def store_path(tmp_path_factory):
 
 
 def report(store_path, tmp_path, run, baseline):
+    (tmp_path / "no-sessions").mkdir(exist_ok=True)  # an empty benchmark folder: no performance judgment
     return bench("report", run, "--baseline", baseline, "--store", store_path, "--out", tmp_path / run,
-                 "--benchmarks", tmp_path / "none", "--fail-on-regression")
+                 "--benchmarks", tmp_path / "no-sessions", "--fail-on-regression")
 
 
 def test_injected_variance_regression_is_flagged(store_path, tmp_path):

@@ -27,6 +27,7 @@ from reference.strategy import Strategy
 from metrics.job import RELMSE_EPSILON, relmse, ssim
 from bssrdf_api.errors import InputError
 from bssrdf_api.files import write_text_atomic
+from bssrdf_bench.options import existing_parent
 from bssrdf_api.scene import BUILTIN_SCENES, load_scene
 
 HELP = "compare a profile fitted to a medium (fast implementation) with the medium's volpath ground truth"
@@ -132,7 +133,7 @@ def run(args) -> int:
     names = [scene.name for scene in scenes]
     if len(set(names)) != len(names):
         raise InputError("--scenes", f"two scenes share a name (their folders would collide): {names}")
-    out = Path(args.out)
+    out = existing_parent("--out", args.out)
     if out.exists() and not out.is_dir():
         raise InputError("--out", f"{args.out} is a file; give a folder")
     # summary.json is written last: a folder without one is an interrupted run, never a stale mix.

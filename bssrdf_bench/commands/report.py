@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import sys
 
-from bssrdf_bench.options import add_store
+from bssrdf_bench.options import add_store, existing_parent, existing_path
+
+DEFAULT_BENCHMARKS = ".benchmarks"
 
 HELP = "write the HTML report of a run, optionally with the regressions against a baseline run"
 EXIT_REGRESSION = 1    # a correctness regression (images, bias, variance, error, NaN, failed job): fails at once
@@ -17,8 +19,8 @@ def add_arguments(parser):
     add_store(parser)
     parser.add_argument("--suite", help="with RUN_ID 'latest': the newest run of this suite")
     parser.add_argument("--baseline", help="run to compare with: a run id, or 'previous' (the suite's run before this one)")
-    parser.add_argument("--benchmarks", default=".benchmarks",
-                        help="pytest-benchmark autosave directory (default .benchmarks)")
+    parser.add_argument("--benchmarks", default=None,
+                        help=f"pytest-benchmark autosave directory (default {DEFAULT_BENCHMARKS}, when there is one)")
     parser.add_argument("--fit", action="append", metavar="JSON",
                         help="profile-fit / model-error JSON summary to show (repeatable; "
                              "default: <store dir>/profile-fit/*.json)")
@@ -42,6 +44,10 @@ def run(args) -> int:
     if args.persist < 1:
         raise InputError("--persist", f"must be at least 1, got {args.persist}")
     rule = Rule(persist=args.persist)
+    benchmarks = DEFAULT_BENCHMARKS if args.benchmarks is None else existing_path("--benchmarks", args.benchmarks, "folder")
+    for path in args.fit or ():
+        existing_path("--fit", path)
+    existing_parent("--out", args.out)
     run_id = args.run_id
     if run_id == "latest":
         store = Store(args.store, create=False)
@@ -50,7 +56,7 @@ def run(args) -> int:
         finally:
             store.close()
     index, comparison = write_site(args.store, run_id, args.out, baseline=args.baseline,
-                                   benchmarks_dir=args.benchmarks, fit_files=args.fit, alpha=args.alpha,
+                                   benchmarks_dir=benchmarks, fit_files=args.fit, alpha=args.alpha,
                                    perf_rule=rule)
     if comparison is None:
         print(f"run {run_id}: no baseline" + (" (no earlier run of its suite)" if args.baseline == "previous" else ""))
@@ -60,7 +66,7 @@ def run(args) -> int:
               f"(family-wise alpha {comparison.alpha:g})")
         for c in regressions:
             print(f"  REGRESSION {c.quantity}: {c.subject}: {c.old:.4g} -> {c.new:.4g} ({c.test}, p = {c.p:.3g})")
-    perf = performance_lines(args.benchmarks, rule)
+    perf = performance_lines(benchmarks, rule)
     print(index)
     correctness = len(comparison.regressions) if comparison is not None else 0
     if args.fail_on_regression and (correctness or perf):
