@@ -51,3 +51,38 @@ def test_the_store_does_not_import_reports():
     code = "import sys, suites.store; print(any(m.startswith('reports') for m in sys.modules))"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "False"
+
+
+def test_holm_levels_are_the_levels_the_step_down_applied():
+    """Rejected jobs get alpha / (m - k + 1) by rank k; the others the level at which the step-down stopped."""
+    from suites.store import holm_levels
+
+    p = np.array([1e-9, 0.5, 1e-3, 0.2, 4e-3])  # m = 5: 1e-9 at 0.002 and 1e-3 at 0.0025 rejected, 4e-3 > 0.01/3
+    np.testing.assert_allclose(holm_levels(p, 0.01), [0.01 / 5, 0.01 / 3, 0.01 / 4, 0.01 / 3, 0.01 / 3])
+
+
+def test_the_run_level_mdb_is_detected_by_the_run_level_verdict_with_80_percent_power():
+    """A synthetic biased job (16 x 16 px, 256 spp, exponential samples) among 999 uniform null p-values,
+    Holm over the 1000: at its `bias_mdb_run` the run flags it in 80% of 100 trials (binomial 99.9%
+    interval 0.64-0.91: this assertion fails 0.1% of the time); at its job-level `bias_mdb` (the
+    mutation: the MDB the table showed beside "no bias detected") in 10% (at most 35%).
+    docs/measured/mdb-power.py measures both on 400 trials."""
+    import importlib.util
+
+    from scipy import stats
+
+    from metrics.job import bias_metrics
+    from tests.plugins import ROOT
+
+    spec = importlib.util.spec_from_file_location("mdb_power", ROOT / "docs" / "measured" / "mdb-power.py")
+    power = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(power)
+    rng, truth, mask = np.random.default_rng(80), np.full((16, 16, 3), 1.3), np.ones((16, 16), bool)
+    nulls = pd.DataFrame([power.in_run(bias_metrics(power.image(rng, 256), truth, mask), rng, 1000) for _ in range(15)])
+    rates = {}
+    for name in ("bias_mdb_run", "bias_mdb"):
+        delta = float(nulls[name].median())
+        rates[name] = np.mean([power.in_run(bias_metrics(power.image(rng, 256, 1 + delta), truth, mask), rng, 1000)
+                               ["bias_detected"] == 1 for _ in range(100)])
+    lo, hi = stats.binom.interval(0.999, 100, 0.8)
+    assert lo / 100 <= rates["bias_mdb_run"] <= hi / 100 and rates["bias_mdb"] <= 0.35, rates

@@ -4,8 +4,9 @@
 
 Prints the run's commit, wall time, the wall time of each suite group and of its first
 `--groups` groups together (the jobs they share with an older suite), failed jobs, the run-level
-bias alarms by strategy, scene and profile (with the p-value range), and the jobs not testable
-(variance not finite, error too skewed). The output is committed under ``docs/measured/``.
+bias alarms by strategy, scene and profile (with the p-value range), the broken jobs (counted
+among the failed), and the jobs not testable by reason (`metrics.verdict`). The output is committed
+under ``docs/measured/``.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from metrics.bias import SKEWNESS_MAX
+from metrics.verdict import REASONS, job_verdict
 from reports.run_timing import group_times, run_times, suite_groups
 from suites.store import Store
 
@@ -38,10 +40,12 @@ def summary(store: Store, run_id: str, first: int) -> str:
     groups = suite_groups(run["suite"])
     times = run_times(run, results, groups)
     order = list(dict.fromkeys(groups.values()))
+    verdicts = [job_verdict(r) for _, r in results.iterrows()]
+    broken = sum(v.kind == "broken" for v in verdicts)
     lines = [f"# Run {run_id}", "",
              f"suite `{run['suite']}`, commit `{run.get('git_commit')}`"
              f"{' (dirty)' if run.get('git_dirty') else ''}, status {run['status']}, "
-             f"{len(results)} jobs, {int((results['status'] != 'ok').sum())} failed, "
+             f"{len(results)} jobs, {int((results['status'] != 'ok').sum()) + broken} failed ({broken} broken), "
              f"wall time {_minutes(times['wall_s'])}", "", "| group | jobs | wall time | job time |", "|---|---|---|---|"]
     for name, t in times["groups"].items():
         lines.append(f"| {name} | {t['jobs']} | {_minutes(t['wall_s'])} | {_minutes(t['job_s'])} |")
@@ -56,11 +60,11 @@ def summary(store: Store, run_id: str, first: int) -> str:
         spp = ", ".join(str(int(s)) for s in sorted(g["spp"].unique()))
         p = g["bias_p_sidak"]
         lines.append(f"| {key[0]} | {key[1]} | {key[2]} | {spp} | {len(g)} | {p.min():.1e} – {p.max():.1e} |")
-    infinite = int((results["variance_finite"] == 0.0).sum())
     skewed = int(((results["bias_skewness"] > SKEWNESS_MAX) & results["bias_p_sidak"].isna()).sum())
     tested = int(results["bias_p_sidak"].notna().sum())
-    lines += ["", f"Tested for bias: {tested} jobs; not testable: {infinite} with a variance not finite, "
-                  f"{skewed} with an error too skewed (skewness > {SKEWNESS_MAX}); "
+    held = {reason: sum(v.reason == reason for v in verdicts) for reason in REASONS}
+    lines += ["", f"Tested for bias: {tested} jobs; not testable: "
+                  + ", ".join(f"{n} {reason}" for reason, n in held.items()) + "; "
                   f"median skewness of the skewed ones "
                   f"{np.nanmedian(results.loc[results['bias_skewness'] > SKEWNESS_MAX, 'bias_skewness']) if skewed else math.nan:.2f}."]
     return "\n".join(lines) + "\n"
