@@ -190,13 +190,13 @@ def testable(err: ImageError) -> bool:
 
 def p_value(err: ImageError) -> float:
     """The job's p-value under ``E[d] = 0``: Hotelling's T² (chi-square with a known covariance) when
-    `joint`, else Šidák over the channels' tests. An image the test holds back (not `testable`: a
-    black image has no effective samples) is judged by its constant pixels off the exact value
-    (``err.constant``): their bound (metrics.constant) is its p-value; without any, NaN. In a
+    `joint`, else Šidák over the channels' tests. An image the test holds back whose samples did not
+    vary in any pixel of a channel (a black image) is judged by its constant pixels off the exact
+    value (``err.constant``): their bound (metrics.constant) is its p-value; otherwise NaN. In a
     testable image such pixels are part of the image-mean error the test sees."""
     if testable(err):
         return _variance_p_value(err)
-    return err.constant_p if err.constant else math.nan
+    return err.constant_p if err.constant_p < 1.0 else math.nan
 
 
 def _variance_p_value(err: ImageError) -> float:

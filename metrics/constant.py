@@ -8,28 +8,29 @@ probes never reach the light) has zero variance and no effective samples, so the
 it back as "not testable"; this bound judges such an image instead (`metrics.bias.p_value`: only
 an image the variance test holds back; in a testable one the pixels are part of the error it sees).
 
-**The bound.** Under the null each pixel's samples ``X`` have the exact mean ``r_i`` and some
-variance ``s_i^2``. A pixel whose ``spp`` samples all equal ``c_i != r_i`` had every sample on one
-side of ``r_i`` at distance ``e_i = |r_i - c_i|``; by Cantelli's inequality a sample lies beyond
-``c_i`` with probability ``q_i >= e_i^2 / (e_i^2 + s_i^2)``, so the chance of the whole set ``C`` of
-such pixels is at most ``exp(-spp sum_C q_i)`` (pixels are independent). By Cauchy-Schwarz
-``sum_C q_i >= (sum_C e_i)^2 / sum_C (e_i^2 + s_i^2)``. The constant pixels' own variance is not
-seen; it is taken as at most ``V = max(spp sum_all var_i, spp (sum_all r_i)^2 / E)``: the per-sample
-variance the whole image shows (``var``: of each pixel's mean), or what an estimator of ``E``
-effective samples (``mean^2 / variance of the mean``, as `metrics.bias`) has, whichever is more. So
+**The bound.** It judges an image whose samples did not vary in any pixel of a channel (a
+channel without any variance), where the variance test has nothing to work with. Under the null
+each pixel's samples ``X`` have the exact mean ``r_i`` and some variance ``s_i^2``. A pixel whose
+``spp`` samples all equal ``c_i != r_i`` had every sample on one side of ``r_i`` at distance
+``e_i = |r_i - c_i|``; by Cantelli's inequality a sample lies beyond ``c_i`` with probability
+``q_i >= e_i^2 / (e_i^2 + s_i^2)``, so the chance of the set ``C`` of such pixels is at most
+``exp(-spp sum_C q_i)`` (pixels are independent). ``C`` is every pixel of the channel that is not
+exact by construction (a pixel whose samples are the exact value every time has no chance to vary):
+a set the data do not choose. By Cauchy-Schwarz ``sum_C q_i >= (sum_C e_i)^2 / sum_C (e_i^2 +
+s_i^2)``, and ``sum_C s_i^2 <= spp (sum_all r_i)^2 / E`` for an estimator of ``E`` effective
+samples (``mean^2 / variance of the mean``, as `metrics.bias`). So
 
-    p <= exp(-S),  S = spp (sum_C e_i)^2 / (sum_C e_i^2 + V),
+    p <= exp(-S),  S = spp (sum_C e_i)^2 / (sum_C e_i^2 + spp (sum_all r_i)^2 / E),
 
-per channel, the smallest over channels (every channel's pixels must stay constant), with
-``E = BLIND_EFFECTIVE`` (100). A black image of a sampler that should see the light gets
-``S ~ 100``, ``p ~ 4e-44``: flagged in any run. An image whose few hits show a large variance (3
-hits in 4096 samples of a kernel far larger than the object) gets ``S`` below 1: no alarm. The
-bound cannot tell a biased sampler from an unbiased one that expects fewer than ~100 informative
-samples in the whole image and found none: the 1 mm cube under a 353 mm Gaussian at 256 spp expects
-0.2 hits, renders black and reads biased (docs/statistics.md). Constant pixels holding a share
-``s`` of the image's exact mass get ``S ~ 100 s^2`` at most (the lit plane under axis `normal`:
-pixels at a shadow's edge whose 256 samples missed a 5e-4 share of their kernel: ``p ~ 1``).
-Measured false-positive rate and power: docs/statistics.md, tests/test_constant_pixels.py.
+the largest ``S`` over the channels without variance, with ``E = BLIND_EFFECTIVE`` (100): the bound
+holds for estimators of at least 100 effective samples. A black image of a sampler that should see
+the light gets ``S ~ 100``, ``p ~ 4e-44``: flagged in any run. An image with any varying pixel in
+every channel is left to the variance test (with a few hits, its constant pixels are chosen by the
+data: a pixel-set bound would flag a correct sampler of 5-10 expected hits in most seeds). The bound
+cannot tell a biased sampler from an unbiased one that expects fewer than ~100 informative samples
+in the whole image and found none: the 1 mm cube under a 353 mm Gaussian at 256 spp expects 0.2
+hits, renders black and reads biased (docs/statistics.md). Measured false-positive rate and power:
+docs/statistics.md, tests/test_constant_pixels.py.
 """
 
 from __future__ import annotations
@@ -65,7 +66,8 @@ def constant_off(mean, var, ref, mask, spp: int) -> np.ndarray:
 
 def constant_bound(mean, var, ref, off, mask, spp: int, effective: float = BLIND_EFFECTIVE) -> float:
     """The p-value bound ``exp(-max_c S_c)`` of the module docstring for the pixel-channels `off`
-    (`constant_off`), ``var`` the variance of each pixel's mean; 1.0 when there are none."""
+    (`constant_off`) of the channels whose every masked pixel is constant (`constant_pixels`, from
+    ``var``, the variance of each pixel's mean); 1.0 when there are none."""
     mask = np.asarray(mask, dtype=bool)
     off = np.asarray(off, dtype=bool)
     if not off[mask].any():
@@ -73,9 +75,8 @@ def constant_bound(mean, var, ref, off, mask, spp: int, effective: float = BLIND
     mean, ref = np.asarray(mean, dtype=np.float64), np.asarray(ref, dtype=np.float64)
     e = np.where(off, np.abs(mean - ref), 0.0)[mask]        # (n, 3)
     total = np.abs(ref[mask]).sum(axis=0)                     # sum_all r_i (exact values are >= 0)
-    shown = spp * np.where(np.isfinite(var), var, 0.0)[mask].sum(axis=0)
-    v = np.maximum(shown, spp * total**2 / effective)
+    still = constant_pixels(mean, var, mask, spp)[mask].all(axis=0)  # channels without any variance
     mass, square = e.sum(axis=0), (e * e).sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(mass > 0, spp * mass**2 / (square + v), 0.0)
+        s = np.where(still & (mass > 0), spp * mass**2 / (square + spp * total**2 / effective), 0.0)
     return math.exp(-float(np.max(s)))

@@ -20,7 +20,7 @@ from PIL import Image
 from scipy import stats
 
 from bssrdf_api.exr import read_exr, split_channels, split_flip
-from metrics.constant import constant_bound, constant_off
+from metrics.constant import constant_bound, constant_off, constant_pixels
 from metrics.job import RELMSE_EPSILON, t_testable
 from metrics.sidak import sidak_level
 
@@ -85,8 +85,8 @@ def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int |
     given ``spp``, when `metrics.job.t_testable` finds too few effective samples for a t test
     (the rule of the bias metric). The error map still shows it.
 
-    Against an exact reference (``var_ref`` None, ``spp`` given), when no pixel-channel can be t-tested
-    (a black image: as the job's test, `metrics.bias.p_value`, which then rests on them), the
+    Against an exact reference (``var_ref`` None, ``spp`` given), in an image whose samples did not
+    vary in any pixel of a channel (a black image: as the job's test, `metrics.bias.p_value`), the
     pixel-channels whose samples did not vary yet miss the exact value (`metrics.constant.constant_off`)
     are marked, and counted in ``constant``, when their bound is below ``alpha``. A black image of a
     sampler that never reaches the light is marked wherever the exact value is not 0.
@@ -98,8 +98,9 @@ def bias_map(mean, var, ref, mask, var_ref=None, alpha: float = 0.01, spp: int |
         tested &= t_testable(mean, var, spp)  # the same pixels as the bias metric tests
     m = int(tested.sum())
     off = np.zeros_like(tested)
-    if var_ref is None and spp is not None and m == 0:
-        off = constant_off(mean, var, ref, mask, spp)
+    if var_ref is None and spp is not None:
+        still = constant_pixels(mean, var, mask, spp)[mask].all(axis=0)  # channels without any variance
+        off = constant_off(mean, var, ref, mask, spp) & still
         if not constant_bound(mean, var, ref, off, mask, spp) < alpha:
             off[:] = False
     alpha_pixel = sidak_level(alpha, m)

@@ -198,16 +198,14 @@ def test_a_noisy_reference_keeps_the_p_values_uniform(spp):
 
 def test_too_few_effective_samples_are_not_tested():
     """An image whose probes found the light in 3 of 4096 samples (a kernel far larger than the object)
-    estimates 3/4096 of the truth with a variance near 0: not "biased"; with hundreds of informative
-    samples the image is tested. Fewer than 10 effective samples (image mean^2 / its variance) are
-    not tested by the variance test (the null test above measured validity down to ~10); its 253
-    black pixels are judged by the constant-pixel bound (metrics/constant.py), which the three hits'
-    variance keeps near 1 (0.72)."""
+    estimates 3/4096 of the truth with a variance near 0: no verdict (NaN), not "biased"; with
+    hundreds of informative samples the image is tested. Fewer than 10 effective samples (image
+    mean^2 / its variance) are not tested: the null test above measured validity down to ~10. Its
+    253 black pixels are no bias (metrics/constant.py): its channels vary, so the data chose them."""
     samples = np.zeros((256, 16, 3))
     samples[[3, 50, 200], 0] = 1.0
     out = metrics.bias_metrics(_render(samples), _image(1 / 4096), np.ones((16, 16), bool))
-    assert out["bias_effective"] < 10 and math.isnan(out.get("bias_mdb", math.nan))
-    assert out["bias_p_sidak"] > 0.5 and out["bias_detected"] == 0
+    assert math.isnan(out.get("bias_p_sidak", math.nan)) and math.isnan(out.get("bias_detected", math.nan))
     samples = (np.random.default_rng(7).random((256, 16, 1)) < 1 / 8) * np.ones(3)  # ~500 hits
     assert metrics.bias_metrics(_render(samples), _image(1 / 8), np.ones((16, 16), bool))["bias_p_sidak"] >= 0
 
