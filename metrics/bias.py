@@ -20,11 +20,11 @@ channels, rank 1. Against a noisy reference (a ground truth, whose channel
 covariance is unknown) each channel is tested alone (Welch t with
 Satterthwaite's degrees of freedom for batches), Šidák over the distinct
 channels. A float32 reference's rounding (2^-24 relative, systematic over the
-image) is added to the error's variance. Against an exact reference, an image the test holds back (a black
-image has no effective samples) is judged by its pixels whose samples did not vary yet miss the
-exact value (metrics.constant). Against a noisy reference
-an estimate whose samples never vary adds no noise: the reference's variance carries the test.
-Measured calibration and power: docs/statistics.md.
+image) is added to the error's variance. Against an exact reference, an image the test holds
+back that has no variance in a channel (a black image) is judged by its pixels whose samples did
+not vary yet miss the exact value (metrics.constant). Against a noisy reference an estimate whose
+samples never vary adds no noise: the reference's variance carries the test. Measured
+calibration and power: docs/statistics.md.
 """
 
 from __future__ import annotations

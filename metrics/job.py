@@ -79,8 +79,9 @@ def bias_metrics(result, ref: np.ndarray, mask: np.ndarray, ref_var: np.ndarray 
     is ``bias_p_run < alpha``, NaN (not testable) when the variance verdict is infinite. With
     too few effective samples or a skewed error (`metrics.bias.testable`) only ``bias``,
     ``bias_effective`` (the image mean's effective samples) and ``bias_skewness`` (the error's
-    skewness under the null) are given, unless pixels whose samples did not vary miss the exact
-    value (``bias_constant`` pixel-channels, metrics.constant): their bound is then the p-value.
+    skewness under the null) are given, unless the image has no variance in a channel and pixels
+    whose samples did not vary miss the exact value (``bias_constant`` pixel-channels,
+    metrics.constant): their bound is then the p-value and the verdict (no interval, no MDB).
     ``bias_mdb`` is the relative bias detected with 80% power at level `alpha`; ``bias_test_joint``,
     ``bias_test_rank`` and ``bias_test_dof`` (`metrics.bias.mdb_shape`) let the store give it at the
     run-level verdict's level (``bias_mdb_run``).
@@ -95,7 +96,7 @@ def bias_metrics(result, ref: np.ndarray, mask: np.ndarray, ref_var: np.ndarray 
     out = {"bias": b, "bias_batches": float(err.batches), "bias_skewness": err.skewness,
            "bias_effective": err.effective, "bias_constant": float(err.constant)}
     p = bias.p_value(err)
-    if math.isnan(p):  # too few effective samples or too skewed: the test's law does not hold
+    if math.isnan(p):  # too few effective samples or too skewed, and no constant pixels to judge it
         return out
     testable = variance_finite != 0.0
     out.update(bias_p_sidak=p, bias_p_run=p if testable else math.nan,
