@@ -39,10 +39,9 @@ class Verdict:
 
 def _get(row, name) -> float:
     try:
-        v = float(row.get(name))
+        return float(row.get(name))
     except (TypeError, ValueError):
         return math.nan
-    return v
 
 
 def _spp_for(spp: float, factor: float) -> str:
@@ -75,8 +74,7 @@ def job_verdict(row) -> Verdict:
         return Verdict("not testable", f"not testable: {FEW_SAMPLES} ({effective:.2g})", FEW_SAMPLES,
                        f"{_spp_for(spp, factor)} ({MIN_EFFECTIVE_SAMPLES} effective samples; they grow as spp)")
     if detected == 0:
-        mdb = _get(row, "bias_mdb_run")
-        return Verdict("unbiased", "no bias detected" + (f" (MDB {mdb:.2%} at run level)" if math.isfinite(mdb) else ""))
+        return Verdict("unbiased", "no bias detected")
     reference = row.get("exact_path")
     if math.isnan(_get(row, "bias")) and not (isinstance(reference, str) and reference):
         return Verdict("not testable", f"not testable: {NO_REFERENCE}", NO_REFERENCE,

@@ -53,18 +53,18 @@ def _report(store_path: Path, run_id: str) -> str | None:
     return str(path or out_dir)
 
 
-def broken_jobs(results) -> int:
-    """Jobs whose image is broken (NaN or Inf pixels where the reference is finite): failures."""
+def broken(results):
+    """Which jobs' images are broken (NaN or Inf pixels where the reference is finite): failures."""
     counts = [results[c].fillna(0) for c in ("broken_nan", "broken_inf") if c in results]
-    return int((sum(counts) > 0).sum()) if counts else 0
+    return sum(counts, results["job_key"].map(lambda _: 0)) > 0
 
 
 def summary_table(results) -> str:
     """Per (impl, strategy): job count, failures (broken images among them) and the mean of the main metrics."""
     if results.empty:
         return "(no jobs)"
-    broken = sum(results[c].fillna(0) for c in ("broken_nan", "broken_inf") if c in results) > 0
-    results = results.assign(broken=broken, failed=results["status"].eq("failed") | broken)
+    bad = broken(results)
+    results = results.assign(broken=bad, failed=results["status"].eq("failed") | bad)
     table = results.groupby(["impl", "strategy"], dropna=False).agg(
         jobs=("job_key", "size"), failed=("failed", "sum"), broken=("broken", "sum"),
         variance_mean=("variance_mean", "mean"),
@@ -94,16 +94,16 @@ def run(args) -> int:
         pool.close()
     report = None if args.no_report else _report(store.path, summary.run_id)
     results = store.results(summary.run_id)
-    broken = broken_jobs(results)
+    n_broken = int(broken(results).sum()) if len(results) else 0
     if args.json:
         print(json.dumps({"run_id": summary.run_id, "jobs": summary.jobs, "failed": summary.failed,
-                          "broken": broken, "store": str(store.path), "report": report}))
+                          "broken": n_broken, "store": str(store.path), "report": report}))
     else:
         if report is None:
             print(summary_table(results))
-        print(f"{summary.jobs} jobs, {summary.failed + broken} failed"
-              + (f" ({broken} broken: NaN/Inf pixels)" if broken else "") + f"; results in {store.path}"
+        print(f"{summary.jobs} jobs, {summary.failed + n_broken} failed"
+              + (f" ({n_broken} broken: NaN/Inf pixels)" if n_broken else "") + f"; results in {store.path}"
               + (f", report {report}" if report else "" if args.no_report else " (no report, see above)"))
         print(summary.run_id)
     store.close()
-    return 1 if summary.failed or broken else 0
+    return 1 if summary.failed or n_broken else 0
