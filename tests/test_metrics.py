@@ -200,7 +200,8 @@ def test_too_few_effective_samples_are_not_tested():
     """An image whose probes found the light in 3 of 4096 samples (a kernel far larger than the object)
     estimates 3/4096 of the truth with a variance near 0: no verdict (NaN), not "biased"; with
     hundreds of informative samples the image is tested. Fewer than 10 effective samples (image
-    mean^2 / its variance) are not tested: the null test above measured validity down to ~10."""
+    mean^2 / its variance) are not tested: the null test above measured validity down to ~10. Its
+    253 black pixels are no bias (metrics/constant.py): its channels vary, so the data chose them."""
     samples = np.zeros((256, 16, 3))
     samples[[3, 50, 200], 0] = 1.0
     out = metrics.bias_metrics(_render(samples), _image(1 / 4096), np.ones((16, 16), bool))

@@ -25,14 +25,15 @@ def test_the_verdict_line_counts_jobs_failures_biases_and_the_untestable():
             job("normal/mis/all", "corner", detected=1.0), job("cycles-2.8", "slab", detected=1.0),
             job("normal/mis/all", "sphere", detected=math.nan, finite=0.0),
             job("uniform-disk", "plane", detected=math.nan, skewness=0.4)]
-    assert texts(rows) == ["6 jobs", "1 failed", "2 biased, all known biases", "2 not testable"]
+    assert texts(rows) == ["6 jobs", "1 failed", "2 biased, all known biases", "1 no bias detected",
+                           "2 not testable (skewed 1, variance not finite 1)"]
 
 
 def test_a_bias_on_a_job_unbiased_by_construction_is_named_and_red():
     """Axis MIS flagged on the sphere is no known bias: the line says so, in the class ``bad``."""
     items = verdict_line(pd.DataFrame([job(detected=1.0), job("normal/mis/all", "corner", detected=1.0)]))
     assert items[2] == {"text": "2 biased, 1 unbiased by construction", "cls": "bad"}
-    assert texts([job()]) == ["1 job", "0 failed", "0 biased", "0 not testable"]
+    assert texts([job()]) == ["1 job", "0 failed", "0 biased", "1 no bias detected", "0 not testable"]
 
 
 def test_the_subject_line_is_the_first_line_cut_at_a_word():

@@ -6,50 +6,40 @@ all known biases · 12 not testable``); a new kind of verdict is one more item t
 
 from __future__ import annotations
 
-import math
-
 from markupsafe import Markup
 
-from metrics.bias import SKEWNESS_MAX
+from metrics.verdict import REASONS, job_verdict
 from reports.html.calibration import unbiased_by_construction
 from reports.html.templates import render
 
 SUBJECT_CHARS = 90  # the commit's subject line, cut at a word to fit the header
 
 
-def _number(value) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return math.nan
-
-
-def not_testable(row) -> bool:
-    """A job the bias test holds back: its variance not finite, or its image-mean error too skewed."""
-    if _number(row.get("variance_finite")) == 0:
-        return True
-    detected = _number(row.get("bias_detected"))
-    return math.isnan(detected) and _number(row.get("bias_skewness")) > SKEWNESS_MAX
-
-
 def verdict_line(results) -> list[dict]:
-    """The run's verdicts as ``[{"text", "cls"}]``: jobs, failed, biased (and whether every biased job is a
-    known bias: a strategy not unbiased by construction, `reports.html.calibration`), not testable."""
+    """The run's verdicts as ``[{"text", "cls"}]`` (`metrics.verdict.job_verdict` of each job): jobs, failed
+    (broken images among them), biased (and whether every biased job is a known bias: a strategy not
+    unbiased by construction, `reports.html.calibration`), no bias detected, and not testable by reason."""
     rows = [r for _, r in results.iterrows()]
-    ok = [r for r in rows if r.get("status") == "ok"]
-    failed = len(rows) - len(ok)
-    biased = [r for r in ok if _number(r.get("bias_detected")) == 1]
+    verdicts = [job_verdict(r) for r in rows]
+    broken = sum(v.kind == "broken" for v in verdicts)
+    failed = sum(v.kind == "failed" for v in verdicts) + broken
+    biased = [r for r, v in zip(rows, verdicts) if v.kind == "biased"]
     unexpected = [r for r in biased if unbiased_by_construction(str(r["strategy"]), str(r["scene"]))]
-    held = sum(not_testable(r) for r in ok)
+    reasons = {reason: sum(v.reason == reason for v in verdicts) for reason in REASONS}
+    held = {reason: n for reason, n in reasons.items() if n}
     items = [{"text": f"{len(rows)} job{'s' if len(rows) != 1 else ''}", "cls": ""},
-             {"text": f"{failed} failed", "cls": "bad" if failed else "good"}]
+             {"text": f"{failed} failed" + (f" ({broken} broken: NaN/Inf pixels)" if broken else ""),
+              "cls": "bad" if failed else "good"}]
     if not biased:
         items.append({"text": "0 biased", "cls": "good"})
     elif unexpected:
         items.append({"text": f"{len(biased)} biased, {len(unexpected)} unbiased by construction", "cls": "bad"})
     else:
         items.append({"text": f"{len(biased)} biased, all known biases", "cls": ""})
-    items.append({"text": f"{held} not testable", "cls": "dim"})
+    items.append({"text": f"{sum(v.kind == 'unbiased' for v in verdicts)} no bias detected", "cls": ""})
+    items.append({"text": f"{sum(held.values())} not testable"
+                          + (" (" + ", ".join(f"{reason} {n}" for reason, n in held.items()) + ")" if held else ""),
+                  "cls": "dim"})
     return items
 
 
