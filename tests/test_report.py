@@ -154,7 +154,7 @@ def test_every_reason_for_not_testable_is_counted_with_its_remedy():
     from reports.html.header import verdict_line
     from reports.html.tables import glance_row
 
-    base = {"impl": "embree", "status": "ok", "spp": 64, "bias": 0.0, "exact_path": "cache/x.exr"}
+    base = {"impl": "embree", "scene": "slab", "status": "ok", "spp": 64, "bias": 0.0, "exact_path": "cache/x.exr"}
     rows = [dict(base, strategy="skew", bias_skewness=0.2, bias_effective=900.0),
             dict(base, strategy="inf", bias_p_sidak=0.5, variance_finite=0.0),
             dict(base, strategy="few", bias_p_sidak=0.9, bias_detected=0.0, bias_effective=2.5),
