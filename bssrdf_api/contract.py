@@ -69,11 +69,19 @@ def check_result(name: str, result, resolution: tuple[int, int]) -> RenderResult
 
 
 def render_checked(name: str, impl, scene, profile, strategy, spp: int, seed: int,
-                   threads: int | None = None, progress: bool = False) -> RenderResult:
+                   threads: int | None = None, progress: bool = False, params: dict | None = None) -> RenderResult:
     """``impl.render(...)`` under the contract. An InputError (the implementation refusing an input,
-    naming the limit) passes through as it is; every other failure is a ContractError naming `name`."""
+    naming the limit) passes through as it is; every other failure is a ContractError naming `name`.
+
+    ``params`` (a job's implementation parameters, e.g. the point cloud's spacing) go to ``render`` as
+    keywords; a strategy that names the one implementation rendering it (``strategy.renderer``) is
+    refused on any other."""
+    renderer = getattr(strategy, "renderer", None)
+    if renderer is not None and renderer != name:
+        raise InputError("strategy", f"{strategy.name!r} is rendered by implementation {renderer!r} only, not {name!r}")
     try:
-        result = impl.render(scene, profile, strategy, spp, seed, progress=progress, threads=threads)
+        result = impl.render(scene, profile, strategy, spp, seed, progress=progress, threads=threads,
+                             **(params or {}))
     except InputError:
         raise
     except Exception as exc:  # noqa: BLE001 - the implementation's error, recorded with its name

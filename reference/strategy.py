@@ -19,6 +19,9 @@ HIT_MODES = ("all", "uniform-one", "reservoir-4")
 UNIFORM_DISK = "uniform-disk"
 # Published implementations reproduced as named strategies (issue 8; reference/peers.py).
 PEERS = ("pbrt-v3", "cycles-2.8", "appleseed")
+# The point-cloud method the talk replaced (Jensen and Buhler 2002): no probes, rendered by
+# implementation point-cloud alone (impl_pointcloud/, docs/point-clouds.md).
+POINT_CLOUD = "point-cloud"
 
 
 @dataclass(frozen=True)
@@ -30,6 +33,7 @@ class Strategy:
     hits: str = "all"
     baseline: bool = False  # True for the uniform-disk baseline
     peer: str | None = None  # one of PEERS: a published renderer's estimator, as shipped
+    point_cloud: bool = False  # the point cloud's sum over precomputed irradiance points (POINT_CLOUD)
 
     def __post_init__(self):
         if self.axis not in AXIS_PMFS:
@@ -42,6 +46,8 @@ class Strategy:
             raise InputError("--strategy", "uniform-disk fixes axis normal, lobe mis, hits all")
         if self.peer is not None and self.peer not in PEERS:
             raise InputError("--strategy", f"unknown peer {self.peer!r} (known: {', '.join(PEERS)})")
+        if self.point_cloud and (self.baseline or self.peer is not None):
+            raise InputError("--strategy", "point-cloud is neither the baseline nor a peer")
 
     @classmethod
     def uniform_disk(cls) -> "Strategy":
@@ -58,15 +64,19 @@ class Strategy:
             return cls.uniform_disk()
         if name in PEERS:
             return cls.peer_strategy(name)
+        if name == POINT_CLOUD:
+            return cls("normal", "mis", "all", point_cloud=True)
         parts = name.split("/")
         if len(parts) != 3:
-            raise InputError("strategy", f"expected 'uniform-disk', one of {', '.join(PEERS)} or 'AXIS/LOBE/HITS', got {name!r}")
+            raise InputError("strategy", f"expected 'uniform-disk', one of {', '.join(PEERS)}, {POINT_CLOUD!r} or 'AXIS/LOBE/HITS', got {name!r}")
         return cls(*parts)
 
     @property
     def name(self) -> str:
         if self.peer is not None:
             return self.peer
+        if self.point_cloud:
+            return POINT_CLOUD
         return UNIFORM_DISK if self.baseline else f"{self.axis}/{self.lobe}/{self.hits}"
 
     @property
@@ -74,7 +84,13 @@ class Strategy:
         return np.array(AXIS_PMFS[self.axis])
 
     @property
+    def renderer(self) -> str | None:
+        """The one implementation that renders this strategy (the point cloud's), None for the probe estimators."""
+        return POINT_CLOUD if self.point_cloud else None
+
+    @property
     def biased_by_construction(self) -> bool:
-        """Peers deviate from SPEC §3 by construction (docs/peers.md). Axis `normal` is unbiased
+        """Peers deviate from SPEC §3 by construction (docs/peers.md), and the point cloud replaces the
+        integral by a sum over its points (docs/point-clouds.md). Axis `normal` is unbiased
         by construction but misses faces perpendicular to N, a bias of the scene, not the formula."""
-        return self.peer is not None
+        return self.peer is not None or self.point_cloud

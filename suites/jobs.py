@@ -66,6 +66,7 @@ class Job:
     compare: str = "exact"
     reference_spp: int | None = None
     reference_stderr: float | None = None
+    impl_params: tuple[tuple[str, float], ...] = ()  # the implementation's parameters (the point cloud's spacing)
     scene_src: str | None = field(default=None, compare=False)
     profile_src: str | None = field(default=None, compare=False)
     medium_src: str | None = field(default=None, compare=False)
@@ -80,6 +81,7 @@ class Job:
             parts.append(f"medium={self.medium}")
         else:
             parts += [f"profile={self.profile}", f"strategy={self.strategy}"]
+        parts += [f"{name}={value:g}" for name, value in self.impl_params]
         return "|".join(parts + [f"spp={self.spp}", f"seed={self.seed}"])
 
     @property
@@ -94,14 +96,19 @@ class Job:
 
     @property
     def derived_seed(self) -> int:
-        return derive_seed(self.seed, self.image_identity)
+        """Drawn from the identity without the implementation's parameters: jobs that differ only in
+        them (the point cloud's ε) see the same random numbers, so the difference is the parameter's."""
+        plain = self.image_identity if not self.impl_params else Job(
+            self.impl, self.scene, self.spp, self.seed, self.resolution, self.profile, self.strategy,
+            self.medium).image_identity
+        return derive_seed(self.seed, plain)
 
     @property
     def params(self) -> dict:
-        """What the store keeps in the job's ``params`` column."""
+        """What the store keeps in the job's ``params`` column (the implementation's parameters by name)."""
         return {"resolution": list(self.resolution) if self.resolution else None, "compare": self.compare,
                 "reference_spp": self.reference_spp, "reference_stderr": self.reference_stderr,
-                "derived_seed": self.derived_seed}
+                "derived_seed": self.derived_seed, **dict(self.impl_params)}
 
     def load_scene(self) -> Scene:
         return load_scene(self.scene_src or self.scene).with_resolution(self.resolution)

@@ -28,12 +28,22 @@ strategy (or medium) × spp × seed::
     # reference_stderr = 0.01        # or: render the reference until its median relative stderr per pixel
                                      # is 1% (reference_spp, if given, caps it)
 
+    [[groups]]
+    name = "point-cloud"
+    scenes = ["plane"]
+    implementations = ["point-cloud"]  # an implementation with parameters (its module's check_params)
+    profiles = ["gaussian:v=0.01"]
+    strategies = ["point-cloud"]
+    spp = [1]
+    params = { spacing = [0.02, 0.01], epsilon = [0, 0.05] }   # a grid over the lists, part of the job key
+
 Group keys `seeds` and `resolution` override the suite's.
 """
 
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import tomllib
 from dataclasses import dataclass
@@ -41,9 +51,9 @@ from importlib import resources
 from pathlib import Path
 
 from reference.profile import parse_profile
-from reference.strategy import Strategy
+from reference.strategy import POINT_CLOUD, Strategy
 from bssrdf_api.errors import InputError
-from bssrdf_api.registry import GROUND_TRUTH, implementation_names
+from bssrdf_api.registry import GROUND_TRUTH, implementation, implementation_names
 from suites.jobs import Job
 from bssrdf_api.scene import BUILTIN_SCENES, load_scene
 
@@ -53,7 +63,7 @@ MAX_RESOLUTION = 8192
 _SUITE_KEYS = {"name", "description", "seeds", "resolution", "groups"}
 _GROUP_KEYS = {"name", "scenes", "implementations", "profiles", "media", "strategies", "spp", "convergence",
                "seeds", "resolution", "compare", "reference_spp",
-               "reference_stderr"}
+               "reference_stderr", "params"}
 
 
 @dataclass(frozen=True)
@@ -170,10 +180,45 @@ def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job
             raise f.error(f"{at}{key}", "applies only to mitsuba")
     profiles = [f.profile(p, f"{at}profiles[{j}]") for j, p in enumerate(f.str_list(g, "profiles", at))]
     strategies = [f.strategy(s, f"{at}strategies[{j}]") for j, s in enumerate(f.str_list(g, "strategies", at))]
+    for impl in impls:
+        for j, st in enumerate(strategies):
+            renderer = Strategy.parse(st).renderer
+            if (renderer is not None or impl == POINT_CLOUD) and renderer != impl:
+                raise f.error(f"{at}strategies[{j}]", f"{st!r} does not run on implementation {impl!r}")
+    grid = _param_grid(f, g, at, impls)
     compare = f.choice(g, "compare", at, ("exact", "none"), "exact")
     return [Job(impl=impl, scene=s, resolution=resolution, profile=p, strategy=st, spp=n, seed=seed,
-                compare=compare, scene_src=f.located(s), profile_src=f.located(p))
-            for s in scenes for p in profiles for impl in impls for st in strategies for n in spp for seed in seeds]
+                compare=compare, impl_params=params, scene_src=f.located(s), profile_src=f.located(p))
+            for s in scenes for p in profiles for impl in impls for st in strategies for params in grid
+            for n in spp for seed in seeds]
+
+
+
+def _param_grid(f: "_Fields", g: dict, at: str, impls) -> list[tuple[tuple[str, float], ...]]:
+    """The implementation parameters' grid (``params = { name = [values] }``), each checked by every
+    implementation's ``check_params``; [()] without parameters."""
+    if "params" not in g:
+        return [()]
+    table = g["params"]
+    if not isinstance(table, dict) or not table:
+        raise f.error(f"{at}params", "must be a table of parameter = [values]")
+    names, lists = sorted(table), []
+    for name in names:
+        values = table[name] if isinstance(table[name], list) else [table[name]]
+        if not values or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
+            raise f.error(f"{at}params.{name}", f"must be a number or a non-empty list of numbers, got {table[name]!r}")
+        lists.append([float(v) for v in values])
+    grid = [tuple(zip(names, combo)) for combo in itertools.product(*lists)]
+    for impl in impls:
+        check = getattr(implementation(impl, field=f"{at}implementations"), "check_params", None)
+        if check is None:
+            raise f.error(f"{at}params", f"implementation {impl!r} takes no parameters")
+        for combo in grid:
+            try:
+                check(dict(combo))
+            except InputError as exc:
+                raise f.error(f"{at}params.{exc.field}", exc.problem) from None
+    return grid
 
 
 def _spp_list(f: "_Fields", g: dict, at: str) -> list[int]:

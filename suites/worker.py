@@ -86,7 +86,8 @@ def render_job(job: Job, threads: int | None = None):
     profile = parse_profile(job.profile_src or job.profile)
     strategy = Strategy.parse(job.strategy)
     impl = implementation(job.impl, field="implementations")
-    return render_checked(job.impl, impl, scene, profile, strategy, job.spp, job.derived_seed, threads)
+    return render_checked(job.impl, impl, scene, profile, strategy, job.spp, job.derived_seed, threads,
+                          params=dict(job.impl_params))
 
 
 def input_files(item: Job | Reference) -> dict[str, str]:
