@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from bssrdf_api.errors import InputError
 
 EPSILON_MAX = 1.0          # a node as wide as it is far (1 sr) is the coarsest approximation we allow
-MAX_BYTES = 2 * 1024**3    # 2 GiB of points by default (the shared machine has 24 GiB for five agents)
+MAX_BYTES = 512 * 1024**2  # 512 MiB of points by default (peak memory is about 3x: the index, temporaries)
 PARAMS = ("spacing", "epsilon", "max_bytes")
 
 

@@ -20,6 +20,7 @@ from skimage.metrics import structural_similarity
 
 from metrics import bias, variance_verdict
 from metrics.flip import flip_map, map_mean
+from metrics.footprint import FOOTPRINT_NAMES, footprint
 from metrics.timing import TIMING_NAMES, timing
 from metrics.uniformity import UNIFORMITY_NAMES, uniformity
 
@@ -37,7 +38,7 @@ METRIC_NAMES = ("variance_mean", "bias", "bias_ci_low", "bias_ci_high", "bias_st
                 "bias_p_run", "bias_detected", "bias_mdb", "bias_batches", "bias_skewness", "variance_finite", "tail_index",
                 "tail_index_low", "tail_index_high", "max_sample_ratio", "min_denominator", "rmse", "relmse",
                 "ssim", "flip", "ttuv", "seconds", "probe_rays_per_s", "nan_count", "inf_count") \
-    + UNIFORMITY_NAMES + TIMING_NAMES
+    + UNIFORMITY_NAMES + TIMING_NAMES + FOOTPRINT_NAMES
 
 
 def _masked(a: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -240,7 +241,7 @@ def job_metrics_and_maps(result, reference_mean: np.ndarray | None, mask: np.nda
                probe_rays_per_s=rate(result.probe_rays, result.seconds),
                nan_count=float(nan_count), inf_count=float(inf_count))
     out.update(variance_metrics(result, mask))
-    out.update(uniformity(result.mean, result.var, mask, result.spp), **timing(result))
+    out.update(uniformity(result.mean, result.var, mask, result.spp), **timing(result), **footprint(result))
     maps = {}
     if reference_mean is not None:
         out.update(bias_metrics(result, reference_mean, mask, reference_var, out["variance_finite"]))
