@@ -172,7 +172,7 @@ def test_a_point_set_beyond_memory_is_refused_before_it_is_allocated(monkeypatch
         raise AssertionError("allocated")
 
     monkeypatch.setattr(sys.modules["impl_pointcloud.render"], "distribute", never)
-    with pytest.raises(InputError, match=r"needs 125,663,\d{3} points = 10,053,\d{3},\d{3} bytes.*smallest spacing"):
+    with pytest.raises(InputError, match=r"needs 139,626,366 points = 11,170,109,280 bytes, over the limit of 536,870,912 .*smallest spacing that fits is 0.00138 mm"):
         pc.render(load_scene("sphere"), parse_profile("gaussian:v=1e-6"), POINT_CLOUD, 1, 0, spacing=3e-4)
 
 
