@@ -55,8 +55,9 @@ def test_exact_sum_converges_at_the_stratified_rate():
     """On the uniformly lit plane the exact-sum point cloud converges to the exact value as the
     spacing s falls, at the rate of the stratified discretisation: RMS relative error
     (s²/v)/sqrt(48π), over 8 seeds × 64 pixels, within [0.8, 1.25] of it at s/√v = 0.4, 0.2, 0.1
-    (measured: 0.99-1.04; over 10 disjoint sets of 8 seeds at 0.2 the ratio spans 0.93-1.07), and
-    its mean error below a fifth of it (no bias beyond the truncation the exact value shares).
+    (over 10 disjoint sets of 8 seeds the ratio spans 0.975-1.062, 0.943-1.037 and 0.979-1.063 at the
+    three spacings: seeds 0-7 are not a lucky draw), and its mean error below a fifth of it (measured:
+    at most 0.041 of it; no bias beyond the truncation the exact value shares).
     Power: areas 1% too large (a wrong A_i) put the ratio at 12 at s/√v = 0.1 (`test_a_wrong_area_fails`)."""
     for ratio in (0.4, 0.2, 0.1):
         errors = _plane_errors(ratio, range(8))
