@@ -30,6 +30,7 @@ from bssrdf_api.scene import Sphere, load_scene
 from reference.lobes import GAUSSIAN_RM_FACTOR, GaussianLobe
 from reference.profile import parse_profile
 from metrics.uniformity import lit_channels, relative_variance
+from reports import point_cloud_rows
 
 HOLDS, CONDITION, FAILS = "holds", "holds with a condition", "does not hold here"
 UNDECIDED, NOT_MEASURED = "undecided here", "not measured in this run"  # interval too wide; jobs missing
@@ -557,8 +558,108 @@ def claim_tight_kernels(results, images) -> Verdict:
     return Verdict(name, quote, what, verdict, "; ".join(lines) + ".", tuple(keys), {"tight": series})
 
 
+# --- the comparison with point clouds (reports/point_cloud_rows.py, docs/point-clouds.md) ---------
+
+POINT_CLOUD_GROWTH = 10.0   # "an overhead": the point cloud's bytes at the disk's error grow ×10 over the sweep
+SPACING_CLOSE = 3.0         # "a spacing close to the mean free path": s(1%) within ×3 of the kernel's width √v
+
+
+def _disk_best(entry) -> dict | None:
+    return max(entry["disk"], key=lambda d: (d["impl"] == "embree", d["spp"])) if entry["disk"] else None
+
+
+def _bytes(x) -> str:
+    return "—" if not np.isfinite(x) else f"{x / 2**20:.3g} MiB" if x >= 2**20 else f"{x / 1024:.3g} KiB"
+
+
+def claim_point_cloud_memory(results, images) -> Verdict:
+    """The point cloud's bytes at the disk method's error, over v; the disk method keeps none per scene."""
+    name = "Disk sampling has no memory overhead"
+    quote = "[Disk sampling] has no memory overhead [against] a much more complicated implementation based around point clouds."
+    what = ("per scene and v: the disk method's relative RMS error against the exact image at its spp, and the bytes of the "
+            "point set (implementation point-cloud, exact sum) at the spacing that reaches that error (log-log "
+            "between the bracketing spacings), with the point cloud's time there against the disk job's; the disk "
+            f"method stores nothing per scene; an overhead: the point cloud's bytes grow ×{POINT_CLOUD_GROWTH:g} or "
+            "pass the memory limit as v falls")
+    data = point_cloud_rows.sweeps(results, images)
+    lines, keys, per_scene = [], [], {}
+    for (scene, v, _), entry in sorted(data.items()):
+        disk = _disk_best(entry)
+        if disk is None:
+            continue
+        need = point_cloud_rows.needed(entry, disk["error"])
+        per_scene.setdefault(scene, []).append((v, need))
+        timing = (f", {need['seconds']:.3g} s against the disk's {disk['seconds']:.3g} s"
+                  if need["reached"] and np.isfinite(need["seconds"]) else "")
+        lines.append(f"{scene} v={v:g}: disk error {disk['error']:.2%} at {disk['spp']} spp; the point cloud needs "
+                     f"s = {need['spacing']:.3g} mm, {need['point_count']:,.0f} points, {_bytes(need['point_bytes'])}"
+                     + ("" if need["reached"] else " (estimated: beyond the finest spacing that ran)")
+                     + (" (at most: the coarsest spacing measured reaches it)" if need["coarsest"] else "") + timing)
+        keys += [disk["job_key"]] + [p["job_key"] for p in entry["points"]]
+    if not lines:
+        return _not_measured(name, quote, what, "No point-cloud sweep beside a disk-sampling job of the same scene and v.")
+    grows = []
+    for scene, items in per_scene.items():
+        items = sorted(items, key=lambda t: t[0])
+        smallest, largest = items[0][1], items[-1][1]
+        grows.append(not smallest["coarsest"] and (not smallest["reached"] or np.isfinite(smallest["point_bytes"])
+                     and smallest["point_bytes"] >= POINT_CLOUD_GROWTH * largest["point_bytes"]))
+    verdict = HOLDS if all(grows) else CONDITION
+    return Verdict(name, quote, what, verdict, "disk sampling: 0 bytes per scene beyond the scene. " + "; ".join(lines)
+                   + ".", tuple(keys))
+
+
+def claim_point_cloud_spacing(results, images) -> Verdict:
+    """The spacing the point cloud needs for 1% error at each v, against the disk method's time to 1%."""
+    name = "Tight kernels cost point clouds, not disk sampling"
+    quote = ("Tight diffusion kernels can be used without penalty, while point cloud based methods must ensure a "
+             "minimum spacing close to the mean-free path or suffer loss of detail.")
+    what = (f"per scene and v: the spacing s at which the point cloud (exact sum) reaches {point_cloud_rows.TARGET_ERROR:.0%} "
+            "relative RMS error against the exact image (log-log between the bracketing spacings), as s/√v (√v: the "
+            "Gaussian's width, the mean free path's role), its points and bytes; the disk method's time to the same "
+            f"error, time × (error / 1%)², at the smallest v against v = {TIGHT_REFERENCE_V:g}; holds when that time "
+            f"is within ×{TIGHT_PENALTY} and s/√v within ×{SPACING_CLOSE:g} of 1 at every v")
+    data = point_cloud_rows.sweeps(results, images)
+    by_scene: dict = {}
+    for (scene, v, _), entry in sorted(data.items()):
+        by_scene.setdefault(scene, []).append((v, entry))
+    lines, outcomes, keys = [], [], []
+    for scene, items in by_scene.items():
+        needs = [(v, point_cloud_rows.needed(e, point_cloud_rows.TARGET_ERROR), e) for v, e in items]
+        ratios = [n["spacing"] / math.sqrt(v) for v, n, _ in needs if np.isfinite(n["spacing"]) and not n["coarsest"]]
+        bounds = [n["spacing"] / math.sqrt(v) for v, n, _ in needs if n["coarsest"]]  # s(1%)/√v at least this
+        close = (bool(ratios) and all(1 / SPACING_CLOSE <= r <= SPACING_CLOSE for r in ratios)
+                 and all(b <= SPACING_CLOSE for b in bounds))
+        unsure = close and bool(bounds)  # the sweep stops short of the spacing 1% needs somewhere
+        disk = {v: d for v, d in ((v, _disk_best(e)) for v, e in items) if d is not None}
+        penalty = math.nan
+        if disk and min(disk) <= TIGHT_V and any(math.isclose(v, TIGHT_REFERENCE_V) for v in disk):
+            ref = next(d for v, d in disk.items() if math.isclose(v, TIGHT_REFERENCE_V))
+            penalty = (point_cloud_rows.time_to_error(disk[min(disk)], point_cloud_rows.TARGET_ERROR)
+                       / point_cloud_rows.time_to_error(ref, point_cloud_rows.TARGET_ERROR))
+        if not ratios or not np.isfinite(penalty):
+            outcomes.append(UNDECIDED)
+        else:
+            outcomes.append(FAILS if penalty > TIGHT_PENALTY else UNDECIDED if unsure else HOLDS if close else CONDITION)
+        refused = [r for _, e in items for r in e["refused"]]
+        lines.append(f"{scene}: s(1%)/√v " + ", ".join(
+            f"{n['spacing'] / math.sqrt(v):.2g} at v={v:g} ({n['point_count']:,.0f} points, {_bytes(n['point_bytes'])}"
+            + ("" if n["reached"] else ", estimated: refused or beyond the sweep")
+            + (", at least: the coarsest spacing measured" if n["coarsest"] else "") + ")" for v, n, _ in needs)
+            + (f"; disk time to 1% at v={min(disk):g} ×{penalty:.3g} of v={TIGHT_REFERENCE_V:g}'s" if np.isfinite(penalty) else "")
+            + (f"; {len(refused)} point sets refused for memory, up to {max(r['point_count'] for r in refused):,} points "
+               f"= {_bytes(max(r['point_bytes'] for r in refused))}" if refused else ""))
+        keys += [p["job_key"] for _, e in items for p in e["points"]]
+    if not lines:
+        return _not_measured(name, quote, what, "No point-cloud sweep over the spacing.")
+    verdict = (FAILS if FAILS in outcomes else UNDECIDED if UNDECIDED in outcomes
+               else HOLDS if set(outcomes) == {HOLDS} else CONDITION)
+    return Verdict(name, quote, what, verdict, "; ".join(lines) + ".", tuple(keys))
+
+
 CLAIMS = (claim_flat_perfect, claim_axis_mis_uniform, claim_arbitrary_geometry, claim_weight_mis_noise,
-          claim_weight_mis_speed, claim_truncation, claim_tight_kernels)
+          claim_weight_mis_speed, claim_truncation, claim_tight_kernels, claim_point_cloud_memory,
+          claim_point_cloud_spacing)
 
 
 def cached(images):

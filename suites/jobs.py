@@ -23,6 +23,12 @@ from bssrdf_api.scene import Scene, load_scene
 SEED_BOUND = 2**31  # derived seeds fit a signed 32-bit int (Mitsuba takes uint32)
 
 
+def _number(value: float) -> str:
+    """A parameter's value in a key: short (``0.01``, ``134217728``) and exact."""
+    text = str(int(value)) if float(value).is_integer() else f"{value:g}"
+    return text if float(text) == value else repr(float(value))
+
+
 def derive_seed(seed: int, identity: str) -> int:
     """The implementation's seed for a job: SeedSequence(seed, spawn_key=hash(identity))."""
     return int(rng_for(seed, "job", identity).integers(SEED_BOUND))
@@ -81,7 +87,7 @@ class Job:
             parts.append(f"medium={self.medium}")
         else:
             parts += [f"profile={self.profile}", f"strategy={self.strategy}"]
-        parts += [f"{name}={value:g}" for name, value in self.impl_params]
+        parts += [f"{name}={_number(value)}" for name, value in self.impl_params]
         return "|".join(parts + [f"spp={self.spp}", f"seed={self.seed}"])
 
     @property

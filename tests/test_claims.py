@@ -368,6 +368,70 @@ def test_the_suite_carries_every_claims_jobs(suite):
         loss = math.exp(-lobe.rm_k / 2) if lobe is not None and lobe.rm_k < claims.UNTRUNCATED_RM_K else 0.0
         run.add(job.scene, job.profile, job.strategy, var=_relvar_image(rng, 1.0, job.spp), impl=job.impl,
                 spp=job.spp, seed=job.seed, seconds=1e-6 * job.spp, ref=1.0 - loss if job.compare == "exact" else None)
-        run.rows[-1]["params"] = {"resolution": list(job.resolution) if job.resolution else None}
+        run.rows[-1]["params"] = {**job.params, "resolution": list(job.resolution) if job.resolution else None}
+        run.rows[-1].update(point_bytes=1.0, point_count=1.0)
     verdicts = run.verdict(claims.all_claims)
-    assert [v.claim for v in verdicts if v.verdict in (claims.NOT_MEASURED, claims.ERROR)] == []
+    # the point-cloud rows are measured by the claims and point-clouds suites, not by the nightly
+    skipped = {claims.claim_point_cloud_memory, claims.claim_point_cloud_spacing} if suite == "nightly" else set()
+    names = {c(pd.DataFrame(columns=["status", "strategy", "profile"]), None).claim for c in skipped}
+    assert [v.claim for v in verdicts if v.verdict in (claims.NOT_MEASURED, claims.ERROR) and v.claim not in names] == []
+
+
+# --- the point-cloud rows (reports/point_cloud_rows.py) -------------------------------------------
+
+POINT_CLOUD_VS = (1e-6, 1e-4, 1e-2, 1.0)
+RATIOS = (0.1, 0.2, 0.4, 0.8, 1.6)
+
+
+def _point_cloud_run(spacing_error, disk_seconds=lambda v: 1.0, limit=None):
+    """The point cloud's sweep with relative error ``spacing_error(s, v)`` (uniform over the image), each point
+    standing for 80 bytes of a 4 mm² plane, refused past ``limit`` bytes; the disk method at 64 spp with 0.5%
+    relative error taking ``disk_seconds(v)``."""
+    run = Run()
+    for scene in ("plane", "sphere"):
+        for v in POINT_CLOUD_VS:
+            profile = f"gaussian:v={v:g}"
+            for r in RATIOS:
+                s = r * math.sqrt(v)
+                count = 4.0 / s**2
+                run.add(scene, profile, "point-cloud", var=0.0, mean=1.0 + spacing_error(s, v), impl="point-cloud",
+                        spp=1, ref=1.0)
+                run.rows[-1].update(params={"resolution": list(SHAPE), "spacing": s, "epsilon": 0.0},
+                                    point_bytes=80 * count, point_count=count, cpu_seconds=1e-7 * count)
+                if limit is not None and 80 * count > limit:
+                    run.rows[-1].update(status="failed", error=f"InputError: spacing: {s:g} mm needs {count:,.0f} "
+                                                                f"points = {80 * count:,.0f} bytes, over the limit")
+            run.add(scene, profile, "mis-uniform/mis/all", var=0.0, mean=1.005, spp=64, ref=1.0)
+            run.rows[-1].update(cpu_seconds=disk_seconds(v))
+    return run
+
+
+def _stratified(s, v):
+    return (s * s / v) / math.sqrt(48 * math.pi)
+
+
+def test_point_cloud_rows_hold_where_the_spacing_follows_the_kernel():
+    """Errors (s²/v)/sqrt(48π) (the stratified rate): 1% at s = 0.35 √v at every v, so the point count and
+    bytes grow as 1/v; the disk method's time is the same at every v: both rows hold, and the spacing for
+    1% reads 0.35 at every v."""
+    run = _point_cloud_run(_stratified)
+    memory = run.verdict(claims.claim_point_cloud_memory)
+    spacing = run.verdict(claims.claim_point_cloud_spacing)
+    assert memory.verdict == claims.HOLDS and "0 bytes per scene" in memory.numbers
+    assert spacing.verdict == claims.HOLDS, spacing.numbers
+    assert spacing.numbers.count("0.35 at v=") == 2 * len(POINT_CLOUD_VS)
+
+
+def test_point_cloud_rows_follow_their_numbers():
+    """A point cloud whose error does not depend on v (spacing in mm, not in √v) needs no tight spacing: the
+    spacing row holds only with a condition, the memory row too (its bytes do not grow); a disk method
+    ×2 slower at v = 1e-6 fails the spacing row; a limit that refuses the finest spacings is estimated and said."""
+    flat = _point_cloud_run(lambda s, v: (s / 0.01) ** 2 * 0.01)
+    assert flat.verdict(claims.claim_point_cloud_spacing).verdict == claims.CONDITION
+    assert flat.verdict(claims.claim_point_cloud_memory).verdict == claims.CONDITION
+    slow = _point_cloud_run(_stratified, disk_seconds=lambda v: 2.0 if v < 1e-4 else 1.0)
+    assert slow.verdict(claims.claim_point_cloud_spacing).verdict == claims.FAILS
+    limited = _point_cloud_run(_stratified, limit=80 * 4.0 / (0.5 * 1e-3) ** 2)
+    v = limited.verdict(claims.claim_point_cloud_spacing)
+    assert "estimated" in v.numbers and "point sets refused for memory" in v.numbers
+    assert limited.verdict(claims.claim_point_cloud_memory).verdict == claims.HOLDS

@@ -1,0 +1,110 @@
+"""The point cloud's error against the exact value, separated (docs/point-clouds.md).
+
+    python -m tools.pointcloud_error discretisation [--resolution 16] [--seeds 4]
+    python -m tools.pointcloud_error hierarchy [--resolution 16]
+
+``discretisation``: the exact sum's relative RMS error over the image (against the exact
+image, SPEC §4) as the spacing s falls, per scene, at s/√v = 1.6 ... 0.1 for one Gaussian
+(v = 0.01 mm²; the plane also at 1e-4), the RMS over seeds, the slope of log error
+against log s (Theil-Sen) and the stratified prediction (s²/v)/sqrt(48π) of a uniformly lit
+plane. ``hierarchy``: the octree's extra error over the exact sum of the same point set
+against ε: its relative RMS and largest pixel error (÷ ε), the nodes that stood for
+their points and the evaluation's CPU seconds against the exact sum's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+from scipy import stats
+
+from bssrdf_api.scene import load_scene, parse_scene
+from impl_pointcloud.exact_sum import exact_sum, kd_tree
+from impl_pointcloud.hierarchy import hierarchical_sum
+from impl_pointcloud.octree import build_octree
+from impl_pointcloud.points import distribute
+from impl_pointcloud.surface import surface_pieces
+from reference.exact import exact_image
+from reference.profile import parse_profile
+from reference.render import primary_hits
+
+RATIOS = (1.6, 0.8, 0.4, 0.2, 0.1)
+EPSILONS = (0.01, 0.05, 0.2, 0.5, 1.0)
+CASES = (("plane-uniform", 0.01), ("plane-uniform", 1e-4), ("plane", 0.01), ("plane", 1e-4), ("sphere", 0.01),
+         ("corner", 0.01), ("slab-thin", 0.01), ("slab", 0.01))
+
+
+def scene_of(name: str, resolution: int):
+    """A built-in scene at `resolution`², or ``plane-uniform``: the plane without its occluder."""
+    if name == "plane-uniform":
+        data = json.loads(json.dumps(load_scene("plane").canonical))
+        data.pop("occluders", None)
+        data["camera"]["resolution"] = [resolution, resolution]
+        return parse_scene(data)
+    return load_scene(name).with_resolution((resolution, resolution))
+
+
+def relative_rms(img: np.ndarray, ref: np.ndarray) -> float:
+    return float(np.sqrt(((img - ref) ** 2).sum() / (ref ** 2).sum()))
+
+
+def setup(scene, profile, spacing, seed):
+    pts = distribute(scene, surface_pieces(scene, profile.rm_max), spacing, seed)
+    shading, _, mask = primary_hits(scene)
+    ref, ref_mask = exact_image(scene, profile)
+    return pts, shading[mask], ref[mask], len(pts)
+
+
+def discretisation(resolution: int, seeds: int) -> None:
+    print(f"# exact sum: relative RMS error over the image ({resolution}x{resolution}), RMS over {seeds} seeds")
+    print("scene          v       " + "".join(f"  s/√v={r:<5g}" for r in RATIOS) + "  slope  points at 0.1")
+    for name, v in CASES:
+        scene, profile = scene_of(name, resolution), parse_profile(f"gaussian:v={v:g}")
+        errs, count = [], 0
+        for ratio in RATIOS:
+            e = []
+            for seed in range(seeds):
+                pts, shading, ref, count = setup(scene, profile, ratio * np.sqrt(v), seed)
+                e.append(relative_rms(exact_sum(pts, kd_tree(pts), profile, shading), ref))
+            errs.append(float(np.sqrt(np.mean(np.square(e)))))
+        slope = stats.theilslopes(np.log(errs), np.log(RATIOS))[0]
+        print(f"{name:<14} {v:<7g}" + "".join(f"  {x:<10.3g}" for x in errs) + f"  {slope:5.2f}  {count:,}")
+    print("prediction (uniform plane)" + "".join(f"  {r**2 / np.sqrt(48 * np.pi):<10.3g}" for r in RATIOS)[4:]
+          + "  2.00")
+
+
+def hierarchy(resolution: int) -> None:
+    print(f"# octree against the exact sum of the same points, s/√v = 0.2, v = 0.01 ({resolution}x{resolution})")
+    print("scene          eps    rel RMS    max/eps   nodes/pixel  CPU s (exact)")
+    v = 0.01
+    for name in ("plane-uniform", "plane", "sphere", "corner", "slab-thin"):
+        scene, profile = scene_of(name, resolution), parse_profile(f"gaussian:v={v:g}")
+        pts, shading, ref, _ = setup(scene, profile, 0.2 * np.sqrt(v), 0)
+        t = time.process_time()
+        exact = exact_sum(pts, kd_tree(pts), profile, shading)
+        t_exact = time.process_time() - t
+        tree = build_octree(pts)
+        lit = exact > 1e-3 * exact.max()
+        for eps in EPSILONS:
+            t = time.process_time()
+            hier, nodes = hierarchical_sum(pts, tree, profile, shading, eps)
+            t_h = time.process_time() - t
+            rel = np.abs(hier - exact)[lit] / exact[lit]
+            print(f"{name:<14} {eps:<6g} {relative_rms(hier, exact):<10.3g} {rel.max() / eps:<9.3f} "
+                  f"{nodes / len(shading):<12.0f} {t_h:.3f} ({t_exact:.3f})")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("what", choices=("discretisation", "hierarchy"))
+    parser.add_argument("--resolution", type=int, default=16)
+    parser.add_argument("--seeds", type=int, default=4)
+    args = parser.parse_args()
+    discretisation(args.resolution, args.seeds) if args.what == "discretisation" else hierarchy(args.resolution)
+
+
+if __name__ == "__main__":
+    main()
