@@ -572,6 +572,14 @@ def _bytes(x) -> str:
     return "—" if not np.isfinite(x) else f"{x / 2**20:.3g} MiB" if x >= 2**20 else f"{x / 1024:.3g} KiB"
 
 
+def _ratio_hint(data, scene, error) -> float:
+    """The median s/√v at which the point cloud reaches ``error`` on ``scene`` where it was measured: the
+    estimate for a v whose every spacing was refused for memory."""
+    found = [hit["spacing"] / math.sqrt(v) for (sc, v, _), e in data.items() if sc == scene
+             for hit in [point_cloud_rows.at_error(e["points"], error)] if hit is not None]
+    return float(np.median(found)) if found else math.nan
+
+
 def claim_point_cloud_memory(results, images) -> Verdict:
     """The point cloud's bytes at the disk method's error, over v; the disk method keeps none per scene."""
     name = "Disk sampling has no memory overhead"
@@ -587,7 +595,7 @@ def claim_point_cloud_memory(results, images) -> Verdict:
         disk = _disk_best(entry)
         if disk is None:
             continue
-        need = point_cloud_rows.needed(entry, disk["error"])
+        need = point_cloud_rows.needed(entry, disk["error"], v, _ratio_hint(data, scene, disk["error"]))
         per_scene.setdefault(scene, []).append((v, need))
         timing = (f", {need['seconds']:.3g} s against the disk's {disk['seconds']:.3g} s"
                   if need["reached"] and np.isfinite(need["seconds"]) else "")
@@ -624,29 +632,36 @@ def claim_point_cloud_spacing(results, images) -> Verdict:
     for (scene, v, _), entry in sorted(data.items()):
         by_scene.setdefault(scene, []).append((v, entry))
     lines, outcomes, keys = [], [], []
+    target = point_cloud_rows.TARGET_ERROR
     for scene, items in by_scene.items():
-        needs = [(v, point_cloud_rows.needed(e, point_cloud_rows.TARGET_ERROR), e) for v, e in items]
+        hint = _ratio_hint(data, scene, target)
+        needs = [(v, point_cloud_rows.needed(e, target, v, hint), e) for v, e in items]
         ratios = [n["spacing"] / math.sqrt(v) for v, n, _ in needs if np.isfinite(n["spacing"]) and not n["coarsest"]]
         bounds = [n["spacing"] / math.sqrt(v) for v, n, _ in needs if n["coarsest"]]  # s(1%)/√v at least this
         close = (bool(ratios) and all(1 / SPACING_CLOSE <= r <= SPACING_CLOSE for r in ratios)
                  and all(b <= SPACING_CLOSE for b in bounds))
         unsure = close and bool(bounds)  # the sweep stops short of the spacing 1% needs somewhere
         disk = {v: d for v, d in ((v, _disk_best(e)) for v, e in items) if d is not None}
-        penalty = math.nan
-        if disk and min(disk) <= TIGHT_V and any(math.isclose(v, TIGHT_REFERENCE_V) for v in disk):
-            ref = next(d for v, d in disk.items() if math.isclose(v, TIGHT_REFERENCE_V))
-            penalty = (point_cloud_rows.time_to_error(disk[min(disk)], point_cloud_rows.TARGET_ERROR)
-                       / point_cloud_rows.time_to_error(ref, point_cloud_rows.TARGET_ERROR))
-        if not ratios or not np.isfinite(penalty):
+        penalty = (math.nan,) * 3
+        if len(disk) >= 3 and min(disk) <= TIGHT_V and any(math.isclose(v, TIGHT_REFERENCE_V) for v in disk):
+            vs = sorted(disk)  # a robust trend over log v: one job's time under load (a JIT warm-up) is an outlier
+            penalty = trend_ratio(np.log10(vs), [point_cloud_rows.time_to_error(disk[v], target) for v in vs],
+                                  math.log10(TIGHT_REFERENCE_V), math.log10(vs[0]))
+        if not ratios or not np.isfinite(penalty[0]):
+            outcomes.append(UNDECIDED)
+        elif penalty[1] > TIGHT_PENALTY:
+            outcomes.append(FAILS)
+        elif penalty[2] > TIGHT_PENALTY or unsure:
             outcomes.append(UNDECIDED)
         else:
-            outcomes.append(FAILS if penalty > TIGHT_PENALTY else UNDECIDED if unsure else HOLDS if close else CONDITION)
+            outcomes.append(HOLDS if close else CONDITION)
         refused = [r for _, e in items for r in e["refused"]]
         lines.append(f"{scene}: s(1%)/√v " + ", ".join(
             f"{n['spacing'] / math.sqrt(v):.2g} at v={v:g} ({n['point_count']:,.0f} points, {_bytes(n['point_bytes'])}"
             + ("" if n["reached"] else ", estimated: refused or beyond the sweep")
             + (", at least: the coarsest spacing measured" if n["coarsest"] else "") + ")" for v, n, _ in needs)
-            + (f"; disk time to 1% at v={min(disk):g} ×{penalty:.3g} of v={TIGHT_REFERENCE_V:g}'s" if np.isfinite(penalty) else "")
+            + (f"; the disk method's time to 1% at v={min(disk):g} ×{fmt_ci(*penalty)} of v={TIGHT_REFERENCE_V:g}'s "
+               "(Theil-Sen over log v)" if np.isfinite(penalty[0]) else "")
             + (f"; {len(refused)} point sets refused for memory, up to {max(r['point_count'] for r in refused):,} points "
                f"= {_bytes(max(r['point_bytes'] for r in refused))}" if refused else ""))
         keys += [p["job_key"] for _, e in items for p in e["points"]]

@@ -30,6 +30,7 @@ from reference.strategy import POINT_CLOUD, Strategy
 TARGET_ERROR = 0.01  # "1% error": relative RMS error over the image
 REFUSED = re.compile(r"needs ([\d,]+) points = ([\d,]+) bytes")
 DISK_IMPLS = ("embree", "reference")
+STRATIFIED_SLOPE = 2.0  # the exact sum's error ∝ s² (docs/point-clouds.md; tests/test_pointcloud.py)
 
 
 def gaussian_v(spec) -> float | None:
@@ -114,10 +115,14 @@ def sweeps(results, images) -> dict[tuple, dict]:
     return {k: e for k, e in out.items() if e["points"] or e["refused"]}
 
 
-def needed(entry: dict, error: float) -> dict:
-    """What the point cloud needs for ``error``: `at_error`; the coarsest spacing measured when it already
-    reaches it (``coarsest``: a bound, at most these bytes); when the finest spacing that ran does not reach
-    it, an estimate from its error slope (count ∝ 1/s²; ``reached`` False: refused or beyond the sweep)."""
+def needed(entry: dict, error: float, v: float, ratio_hint: float | None = None) -> dict:
+    """What the point cloud needs for ``error`` at kernel ``v``.
+
+    `at_error` where two measured spacings bracket it; the coarsest spacing measured when it already
+    reaches it (``coarsest``: at most these bytes); otherwise an estimate (``reached`` False): from the
+    finest spacing that ran and its error slope (the stratified rate's 2 with one spacing), or, when every
+    spacing was refused for memory, at ``ratio_hint`` × √v with the count of a refused job scaled as 1/s².
+    """
     hit = at_error(entry["points"], error)
     if hit is not None:
         return {**hit, "reached": True, "coarsest": False}
@@ -125,15 +130,21 @@ def needed(entry: dict, error: float) -> dict:
     if pts and pts[-1]["error"] <= error:  # the coarsest spacing measured already reaches it: an upper bound
         return {**{k: pts[-1][k] for k in ("spacing", "point_bytes", "point_count", "seconds")}, "reached": True,
                 "coarsest": True}
-    if len(pts) >= 2 and pts[0]["error"] > error:
-        a, b = pts[0], pts[1]
-        slope = math.log(b["error"] / a["error"]) / math.log(b["spacing"] / a["spacing"]) if b["error"] > a["error"] else 2.0
-        spacing = a["spacing"] * (error / a["error"]) ** (1 / max(slope, 0.5))
-        scale = (a["spacing"] / spacing) ** 2
-        return {"spacing": spacing, "point_count": a["point_count"] * scale, "point_bytes": a["point_bytes"] * scale,
-                "seconds": math.nan, "reached": False, "coarsest": False}
-    return {"spacing": math.nan, "point_count": math.nan, "point_bytes": math.nan, "seconds": math.nan, "reached": False,
-            "coarsest": False}
+    base, spacing = None, math.nan
+    if pts and pts[0]["error"] > error:
+        a = pts[0]
+        slope = STRATIFIED_SLOPE
+        if len(pts) >= 2 and pts[1]["error"] > a["error"]:
+            slope = max(math.log(pts[1]["error"] / a["error"]) / math.log(pts[1]["spacing"] / a["spacing"]), 0.5)
+        base, spacing = a, a["spacing"] * (error / a["error"]) ** (1 / slope)
+    elif entry["refused"] and ratio_hint is not None and np.isfinite(ratio_hint):
+        base, spacing = max(entry["refused"], key=lambda r: r["spacing"]), ratio_hint * math.sqrt(v)
+    if base is None:
+        return {"spacing": math.nan, "point_count": math.nan, "point_bytes": math.nan, "seconds": math.nan,
+                "reached": False, "coarsest": False}
+    scale = (base["spacing"] / spacing) ** 2
+    return {"spacing": spacing, "point_count": base["point_count"] * scale, "point_bytes": base["point_bytes"] * scale,
+            "seconds": math.nan, "reached": False, "coarsest": False}
 
 
 def time_to_error(disk: dict, error: float) -> float:
