@@ -564,10 +564,6 @@ POINT_CLOUD_GROWTH = 10.0   # "an overhead": the point cloud's bytes at the disk
 SPACING_CLOSE = 3.0         # "a spacing close to the mean free path": s(1%) within ×3 of the kernel's width √v
 
 
-def _disk_best(entry) -> dict | None:
-    return max(entry["disk"], key=lambda d: (d["impl"] == "embree", d["spp"])) if entry["disk"] else None
-
-
 def _bytes(x) -> str:
     return "—" if not np.isfinite(x) else f"{x / 2**20:.3g} MiB" if x >= 2**20 else f"{x / 1024:.3g} KiB"
 
@@ -592,7 +588,7 @@ def claim_point_cloud_memory(results, images) -> Verdict:
     data = point_cloud_rows.sweeps(results, images)
     lines, keys, per_scene = [], [], {}
     for (scene, v, _), entry in sorted(data.items()):
-        disk = _disk_best(entry)
+        disk = point_cloud_rows.disk_job(entry)
         if disk is None:
             continue
         need = point_cloud_rows.needed(entry, disk["error"], v, _ratio_hint(data, scene, disk["error"]))
@@ -613,7 +609,15 @@ def claim_point_cloud_memory(results, images) -> Verdict:
         grows.append(not smallest["coarsest"] and (not smallest["reached"] or np.isfinite(smallest["point_bytes"])
                      and smallest["point_bytes"] >= POINT_CLOUD_GROWTH * largest["point_bytes"]))
     verdict = HOLDS if all(grows) else CONDITION
-    return Verdict(name, quote, what, verdict, "disk sampling: 0 bytes per scene beyond the scene. " + "; ".join(lines)
+    meshes = {}
+    for (scene, v, _), entry in data.items():
+        for d in entry["disk"]:
+            if np.isfinite(d["triangles"]) and d["triangles"] > meshes.get(scene, (0, 0))[1]:
+                meshes[scene] = (v, d["triangles"])
+    scene_note = "".join(f"; its scene on Embree: {int(n):,} triangles on the {scene} at v={v:g}"
+                         for scene, (v, n) in sorted(meshes.items()))
+    return Verdict(name, quote, what, verdict, f"disk sampling: 0 bytes per scene beyond the scene{scene_note}. "
+                   + "; ".join(lines)
                    + ".", tuple(keys))
 
 
@@ -641,7 +645,7 @@ def claim_point_cloud_spacing(results, images) -> Verdict:
         close = (bool(ratios) and all(1 / SPACING_CLOSE <= r <= SPACING_CLOSE for r in ratios)
                  and all(b <= SPACING_CLOSE for b in bounds))
         unsure = close and bool(bounds)  # the sweep stops short of the spacing 1% needs somewhere
-        disk = {v: d for v, d in ((v, _disk_best(e)) for v, e in items) if d is not None}
+        disk = {v: d for v, d in ((v, point_cloud_rows.disk_job(e)) for v, e in items) if d is not None}
         penalty = (math.nan,) * 3
         if len(disk) >= 3 and min(disk) <= TIGHT_V and any(math.isclose(v, TIGHT_REFERENCE_V) for v in disk):
             vs = sorted(disk)  # a robust trend over log v: one job's time under load (a JIT warm-up) is an outlier

@@ -111,7 +111,7 @@ def sweeps(results, images) -> dict[tuple, dict]:
         elif ok and row["impl"] in DISK_IMPLS and _is_disk(row["strategy"]) and isinstance(row.get("exact_path"), str):
             entry["disk"].append({"impl": row["impl"], "strategy": row["strategy"], "spp": int(row["spp"]),
                                   "error": relative_error(images(row)), "seconds": _seconds(row),
-                                  "job_key": row["job_key"]})
+                                  "triangles": float(row.get("triangles", math.nan)), "job_key": row["job_key"]})
     return {k: e for k, e in out.items() if e["points"] or e["refused"]}
 
 
@@ -150,3 +150,15 @@ def needed(entry: dict, error: float, v: float, ratio_hint: float | None = None)
 def time_to_error(disk: dict, error: float) -> float:
     """A disk job's time to reach ``error`` (its error falls as 1/sqrt(time): Monte Carlo)."""
     return disk["seconds"] * (disk["error"] / error) ** 2
+
+
+def disk_job(entry: dict, error: float = TARGET_ERROR) -> dict | None:
+    """The disk method's job of an entry: of the fast path's (else the reference's) jobs with the most spp, the
+    repeat (seed) with the median time to ``error``: a worker's first job pays a one-off start, and the
+    median of three repeats leaves it out."""
+    if not entry["disk"]:
+        return None
+    best = max((d["impl"] == "embree", d["spp"]) for d in entry["disk"])
+    jobs = sorted((d for d in entry["disk"] if (d["impl"] == "embree", d["spp"]) == best),
+                  key=lambda d: time_to_error(d, error))
+    return jobs[(len(jobs) - 1) // 2]

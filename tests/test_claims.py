@@ -379,7 +379,7 @@ def test_the_suite_carries_every_claims_jobs(suite):
 
 # --- the point-cloud rows (reports/point_cloud_rows.py) -------------------------------------------
 
-POINT_CLOUD_VS = (1e-6, 1e-4, 1e-2, 1.0)
+POINT_CLOUD_VS = (1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
 RATIOS = (0.1, 0.2, 0.4, 0.8, 1.6)
 
 
@@ -424,12 +424,13 @@ def test_point_cloud_rows_hold_where_the_spacing_follows_the_kernel():
 
 def test_point_cloud_rows_follow_their_numbers():
     """A point cloud whose error does not depend on v (spacing in mm, not in √v) needs no tight spacing: the
-    spacing row holds only with a condition, the memory row too (its bytes do not grow); a disk method
-    ×2 slower at v = 1e-6 fails the spacing row; a limit that refuses the finest spacings is estimated and said."""
+    spacing row holds only with a condition, the memory row too (its bytes do not grow); a disk method whose
+    time grows steadily as v falls (2.5 s at v = 1e-6 against 1.5 s at 0.01) fails the spacing row; a limit
+    that refuses the finest spacings is estimated and said."""
     flat = _point_cloud_run(lambda s, v: (s / 0.01) ** 2 * 0.01)
     assert flat.verdict(claims.claim_point_cloud_spacing).verdict == claims.CONDITION
     assert flat.verdict(claims.claim_point_cloud_memory).verdict == claims.CONDITION
-    slow = _point_cloud_run(_stratified, disk_seconds=lambda v: 2.0 if v < 1e-4 else 1.0)
+    slow = _point_cloud_run(_stratified, disk_seconds=lambda v: 1.0 - 0.25 * math.log10(v))
     assert slow.verdict(claims.claim_point_cloud_spacing).verdict == claims.FAILS
     limited = _point_cloud_run(_stratified, limit=80 * 4.0 / (0.5 * 1e-3) ** 2)
     v = limited.verdict(claims.claim_point_cloud_spacing)

@@ -2,6 +2,7 @@
 
     python -m tools.pointcloud_error discretisation [--resolution 16] [--seeds 4]
     python -m tools.pointcloud_error hierarchy [--resolution 16]
+    python -m tools.pointcloud_error step [--resolution 16] [--seeds 4]
 
 ``discretisation``: the exact sum's relative RMS error over the image (against the exact
 image, SPEC §4) as the spacing s falls, per scene, at s/√v = 1.6 ... 0.1 for one Gaussian
@@ -9,7 +10,8 @@ image, SPEC §4) as the spacing s falls, per scene, at s/√v = 1.6 ... 0.1 for 
 against log s (Theil-Sen) and the stratified prediction (s²/v)/sqrt(48π) of a uniformly lit
 plane. ``hierarchy``: the octree's extra error over the exact sum of the same point set
 against ε: its relative RMS and largest pixel error (÷ ε), the nodes that stood for
-their points and the evaluation's CPU seconds against the exact sum's.
+their points and the evaluation's CPU seconds against the exact sum's. ``step``: the exact
+sum's error within Rm of the shadow step at x = 0 against the rest of the image (plane, slabs).
 """
 
 from __future__ import annotations
@@ -72,8 +74,33 @@ def discretisation(resolution: int, seeds: int) -> None:
             errs.append(float(np.sqrt(np.mean(np.square(e)))))
         slope = stats.theilslopes(np.log(errs), np.log(RATIOS))[0]
         print(f"{name:<14} {v:<7g}" + "".join(f"  {x:<10.3g}" for x in errs) + f"  {slope:5.2f}  {count:,}")
-    print("prediction (uniform plane)" + "".join(f"  {r**2 / np.sqrt(48 * np.pi):<10.3g}" for r in RATIOS)[4:]
-          + "  2.00")
+    print(f"{'prediction':<14} {'uniform':<7}" + "".join(f"  {r**2 / np.sqrt(48 * np.pi):<10.3g}" for r in RATIOS)
+          + "   2.00")
+
+
+def step(resolution: int, seeds: int) -> None:
+    """The shadow step at x = 0: the exact sum's error within Rm of it against the rest of the image."""
+    print(f"# exact sum near the shadow step (|x| < Rm) and away from it ({resolution}x{resolution}, {seeds} seeds)")
+    print("scene          v       band   " + "".join(f"  s/√v={r:<5g}" for r in RATIOS) + "  slope")
+    for name, v in (("plane", 0.01), ("slab-thin", 0.01), ("slab", 0.01)):
+        scene, profile = scene_of(name, resolution), parse_profile(f"gaussian:v={v:g}")
+        shading, _, mask = primary_hits(scene)
+        near = np.abs(shading[mask][:, 0]) < profile.rm_max
+        rows = {True: [], False: []}
+        for ratio in RATIOS:
+            e = {True: [], False: []}
+            for seed in range(seeds):
+                pts, sh, ref, _ = setup(scene, profile, ratio * np.sqrt(v), seed)
+                img = exact_sum(pts, kd_tree(pts), profile, sh)
+                for band in (True, False):
+                    sel = near if band else ~near
+                    e[band].append(relative_rms(img[sel], ref[sel]) if sel.any() and (ref[sel] > 0).any() else np.nan)
+            for band in (True, False):
+                rows[band].append(float(np.sqrt(np.mean(np.square(e[band])))))
+        for band in (True, False):
+            slope = stats.theilslopes(np.log(rows[band]), np.log(RATIOS))[0]
+            print(f"{name:<14} {v:<7g} {'step' if band else 'away':<6}" + "".join(f"  {x:<10.3g}" for x in rows[band])
+                  + f"  {slope:5.2f}")
 
 
 def hierarchy(resolution: int) -> None:
@@ -99,11 +126,14 @@ def hierarchy(resolution: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", choices=("discretisation", "hierarchy"))
+    parser.add_argument("what", choices=("discretisation", "hierarchy", "step"))
     parser.add_argument("--resolution", type=int, default=16)
     parser.add_argument("--seeds", type=int, default=4)
     args = parser.parse_args()
-    discretisation(args.resolution, args.seeds) if args.what == "discretisation" else hierarchy(args.resolution)
+    if args.what == "hierarchy":
+        hierarchy(args.resolution)
+    else:
+        (discretisation if args.what == "discretisation" else step)(args.resolution, args.seeds)
 
 
 if __name__ == "__main__":
