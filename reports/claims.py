@@ -561,7 +561,8 @@ def claim_tight_kernels(results, images) -> Verdict:
 # --- the comparison with point clouds (reports/point_cloud_rows.py, docs/point-clouds.md) ---------
 
 POINT_CLOUD_GROWTH = 10.0   # "an overhead": the point cloud's bytes at the disk's error grow ×10 over the sweep
-SPACING_CLOSE = 3.0         # "a spacing close to the mean free path": s(1%) within ×3 of the kernel's width √v
+SPACING_CLOSE = 3.0         # "must ensure a minimum spacing close to the mean free path": s(1%) at most ×3 the
+                            # kernel's width √v (finer still: the claim holds the more)
 
 
 def _bytes(x) -> str:
@@ -630,7 +631,7 @@ def claim_point_cloud_spacing(results, images) -> Verdict:
             "relative RMS error against the exact image (log-log between the bracketing spacings), as s/√v (√v: the "
             "Gaussian's width, the mean free path's role), its points and bytes; the disk method's time to the same "
             f"error, time × (error / 1%)², at the smallest v against v = {TIGHT_REFERENCE_V:g}; holds when that time "
-            f"is within ×{TIGHT_PENALTY} and s/√v within ×{SPACING_CLOSE:g} of 1 at every v")
+            f"is within ×{TIGHT_PENALTY} (the trend's interval) and s/√v ≤ {SPACING_CLOSE:g} at every v")
     data = point_cloud_rows.sweeps(results, images)
     by_scene: dict = {}
     for (scene, v, _), entry in sorted(data.items()):
@@ -642,8 +643,7 @@ def claim_point_cloud_spacing(results, images) -> Verdict:
         needs = [(v, point_cloud_rows.needed(e, target, v, hint), e) for v, e in items]
         ratios = [n["spacing"] / math.sqrt(v) for v, n, _ in needs if np.isfinite(n["spacing"]) and not n["coarsest"]]
         bounds = [n["spacing"] / math.sqrt(v) for v, n, _ in needs if n["coarsest"]]  # s(1%)/√v at least this
-        close = (bool(ratios) and all(1 / SPACING_CLOSE <= r <= SPACING_CLOSE for r in ratios)
-                 and all(b <= SPACING_CLOSE for b in bounds))
+        close = bool(ratios) and all(r <= SPACING_CLOSE for r in ratios) and all(b <= SPACING_CLOSE for b in bounds)
         unsure = close and bool(bounds)  # the sweep stops short of the spacing 1% needs somewhere
         disk = {v: d for v, d in ((v, point_cloud_rows.disk_job(e)) for v, e in items) if d is not None}
         penalty = (math.nan,) * 3

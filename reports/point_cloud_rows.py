@@ -154,11 +154,11 @@ def time_to_error(disk: dict, error: float) -> float:
 
 def disk_job(entry: dict, error: float = TARGET_ERROR) -> dict | None:
     """The disk method's job of an entry: of the fast path's (else the reference's) jobs with the most spp, the
-    repeat (seed) with the median time to ``error``: a worker's first job pays a one-off start, and the
-    median of three repeats leaves it out."""
+    repeat (seed) with the shortest time to ``error``: timing noise only adds time, and so does a worker's
+    one-off start (0.4 s CPU on its first job), which can fall on two of three repeats."""
     if not entry["disk"]:
         return None
     best = max((d["impl"] == "embree", d["spp"]) for d in entry["disk"])
     jobs = sorted((d for d in entry["disk"] if (d["impl"] == "embree", d["spp"]) == best),
                   key=lambda d: time_to_error(d, error))
-    return jobs[(len(jobs) - 1) // 2]
+    return jobs[0]

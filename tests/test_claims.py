@@ -383,7 +383,7 @@ POINT_CLOUD_VS = (1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
 RATIOS = (0.1, 0.2, 0.4, 0.8, 1.6)
 
 
-def _point_cloud_run(spacing_error, disk_seconds=lambda v: 1.0, limit=None):
+def _point_cloud_run(spacing_error, disk_seconds=lambda v: 1.0, limit=None, ratios=RATIOS):
     """The point cloud's sweep with relative error ``spacing_error(s, v)`` (uniform over the image), each point
     standing for 80 bytes of a 4 mm² plane, refused past ``limit`` bytes; the disk method at 64 spp with 0.5%
     relative error taking ``disk_seconds(v)``."""
@@ -391,7 +391,7 @@ def _point_cloud_run(spacing_error, disk_seconds=lambda v: 1.0, limit=None):
     for scene in ("plane", "sphere"):
         for v in POINT_CLOUD_VS:
             profile = f"gaussian:v={v:g}"
-            for r in RATIOS:
+            for r in ratios:
                 s = r * math.sqrt(v)
                 count = 4.0 / s**2
                 run.add(scene, profile, "point-cloud", var=0.0, mean=1.0 + spacing_error(s, v), impl="point-cloud",
@@ -423,12 +423,14 @@ def test_point_cloud_rows_hold_where_the_spacing_follows_the_kernel():
 
 
 def test_point_cloud_rows_follow_their_numbers():
-    """A point cloud whose error does not depend on v (spacing in mm, not in √v) needs no tight spacing: the
-    spacing row holds only with a condition, the memory row too (its bytes do not grow); a disk method whose
-    time grows steadily as v falls (2.5 s at v = 1e-6 against 1.5 s at 0.01) fails the spacing row; a limit
-    that refuses the finest spacings is estimated and said."""
+    """A point cloud that reaches 1% at 10 √v (a sweep to 25.6 √v) needs no tight spacing: the spacing row holds
+    only with a condition; one whose error depends on the spacing in mm alone (1% at 0.01 mm at every v) needs
+    no more memory for tighter kernels where the sweep can tell: the memory row holds with a condition; a disk
+    method whose time grows steadily as v falls (2.5 s at v = 1e-6 against 1.5 s at 0.01) fails the spacing
+    row; a limit that refuses the finest spacings is estimated and said."""
+    loose = _point_cloud_run(lambda s, v: 0.01 * (s / (10 * math.sqrt(v))) ** 2, ratios=RATIOS + (6.4, 25.6))
+    assert loose.verdict(claims.claim_point_cloud_spacing).verdict == claims.CONDITION
     flat = _point_cloud_run(lambda s, v: (s / 0.01) ** 2 * 0.01)
-    assert flat.verdict(claims.claim_point_cloud_spacing).verdict == claims.CONDITION
     assert flat.verdict(claims.claim_point_cloud_memory).verdict == claims.CONDITION
     slow = _point_cloud_run(_stratified, disk_seconds=lambda v: 1.0 - 0.25 * math.log10(v))
     assert slow.verdict(claims.claim_point_cloud_spacing).verdict == claims.FAILS
