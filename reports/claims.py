@@ -566,7 +566,10 @@ SPACING_CLOSE = 3.0         # "must ensure a minimum spacing close to the mean f
 
 
 def _bytes(x) -> str:
-    return "—" if not np.isfinite(x) else f"{x / 2**20:.3g} MiB" if x >= 2**20 else f"{x / 1024:.3g} KiB"
+    if not np.isfinite(x):
+        return "—"
+    return next(f"{x / 2**k:.3g} {unit}" for k, unit in ((30, "GiB"), (20, "MiB"), (10, "KiB"), (0, "bytes"))
+                if x >= 2**k or k == 0)
 
 
 def _ratio_hint(data, scene, error) -> float:
@@ -612,11 +615,9 @@ def claim_point_cloud_memory(results, images) -> Verdict:
     verdict = HOLDS if all(grows) else CONDITION
     meshes = {}
     for (scene, v, _), entry in data.items():
-        for d in entry["disk"]:
-            if np.isfinite(d["triangles"]) and d["triangles"] > meshes.get(scene, (0, 0))[1]:
-                meshes[scene] = (v, d["triangles"])
-    scene_note = "".join(f"; its scene on Embree: {int(n):,} triangles on the {scene} at v={v:g}"
-                         for scene, (v, n) in sorted(meshes.items()))
+        meshes.setdefault(scene, set()).update(int(d["triangles"]) for d in entry["disk"] if np.isfinite(d["triangles"]))
+    scene_note = "".join(f"; its {scene} on Embree: {fmt_range(sorted(n), 7)} triangles over the sweep"
+                         for scene, n in sorted(meshes.items()) if n)
     return Verdict(name, quote, what, verdict, f"disk sampling: 0 bytes per scene beyond the scene{scene_note}. "
                    + "; ".join(lines)
                    + ".", tuple(keys))

@@ -26,12 +26,12 @@ FLAT_SCENES = ("plane", "slab", "slab-thin", "slab-thick")  # built-in scenes wh
 
 def unbiased_by_construction(strategy: str, scene: str | None = None) -> bool:
     """Axis MIS with a SPEC §3 estimator: unbiased everywhere; axis `normal` and the uniform disk
-    (probes along the normal) on `FLAT_SCENES`; peers never (they may not be)."""
+    (probes along the normal) on `FLAT_SCENES`; peers and the point cloud never (they may not be)."""
     try:
         s = Strategy.parse(strategy)
     except Exception:  # noqa: BLE001 - a volpath or plug-in strategy: not ours to vouch for
         return False
-    if s.peer is not None:
+    if s.biased_by_construction:  # a peer, the point cloud
         return False
     return (not s.baseline and s.axis != "normal") or scene in FLAT_SCENES
 

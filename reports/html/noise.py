@@ -37,7 +37,7 @@ def denominator_bound(strategy: str) -> float:
         s = Strategy.parse(strategy)
     except Exception:  # noqa: BLE001 - not a SPEC §3 strategy
         return math.nan
-    return math.nan if s.peer is not None or s.baseline else float(np.min(s.axis_pmf))
+    return math.nan if s.peer is not None or s.baseline or s.point_cloud else float(np.min(s.axis_pmf))
 
 
 def noise_rows(results) -> list[dict]:
