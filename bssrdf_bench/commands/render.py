@@ -24,7 +24,8 @@ HELP = "render the scene's camera view with one implementation and strategy into
 
 def add_arguments(parser) -> None:
     add_scene_profile(parser)
-    parser.add_argument("--impl", default="embree", help="embree | reference (default: %(default)s)")
+    parser.add_argument("--impl", default="embree", help="embree | reference | point-cloud (with --strategy point-cloud) "
+                                                         "| a plug-in (default: %(default)s)")
     add_strategy(parser)
     add_sampling(parser)
     parser.add_argument("--out", required=True, help="output .exr file (written atomically)")
