@@ -197,9 +197,16 @@ def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job
 def _param_grid(f: "_Fields", g: dict, at: str, impls) -> list[tuple[tuple[str, float], ...]]:
     """The implementation parameters' grid (``params = { name = [values] }``), each checked by every
     implementation's ``check_params``; [()] without parameters."""
+    table = g.get("params", {})
     if "params" not in g:
+        for impl in impls:  # an implementation with required parameters refuses a group without them
+            check = getattr(implementation(impl, field=f"{at}implementations"), "check_params", None)
+            if check is not None:
+                try:
+                    check({})
+                except InputError as exc:
+                    raise f.error(f"{at}params.{exc.field}", exc.problem) from None
         return [()]
-    table = g["params"]
     if not isinstance(table, dict) or not table:
         raise f.error(f"{at}params", "must be a table of parameter = [values]")
     names, lists = sorted(table), []

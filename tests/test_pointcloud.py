@@ -190,9 +190,11 @@ def test_cli_bad_parameters_one_line_exit_2(tmp_path, args, message):
 
 
 def _suite(**group):
+    """A suite of one point-cloud group; a key given as None is left out."""
     base = {"name": "pc", "scenes": ["plane"], "implementations": ["point-cloud"], "profiles": ["gaussian:v=0.01"],
             "strategies": ["point-cloud"], "spp": [1], "params": {"spacing": [0.02, 0.01], "epsilon": [0, 0.05]}}
-    return parse_suite({"name": "t", "groups": [{**base, **group}]})
+    merged = {k: v for k, v in {**base, **group}.items() if v is not None}
+    return parse_suite({"name": "t", "groups": [merged]})
 
 
 def test_suite_params_are_a_grid_in_the_job_key():
@@ -207,7 +209,8 @@ def test_suite_params_are_a_grid_in_the_job_key():
     ({"params": {"spacing": [0.01, -1]}}, "params.spacing"), ({"params": {"spacing": 0.01, "epsilon": 2}}, "params.epsilon"),
     ({"params": {"spacing": ["a"]}}, "params.spacing"), ({"implementations": ["embree"]}, "strategies[0]"),
     ({"strategies": ["mis-uniform/mis/all"]}, "strategies[0]"),
-    ({"implementations": ["embree"], "strategies": ["mis-uniform/mis/all"]}, "params")])
+    ({"implementations": ["embree"], "strategies": ["mis-uniform/mis/all"]}, "params"),
+    ({"params": None}, "params.spacing")])
 def test_suite_refuses_bad_parameters_and_pairings(group, field):
     with pytest.raises(InputError) as err:
         _suite(**group)
