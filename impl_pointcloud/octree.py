@@ -64,7 +64,6 @@ def build_octree(points: PointSet) -> Octree:
     x, area, power = points.position, points.area, points.power
     weight = power.sum(axis=1)
     weight = np.where(weight > 0, weight, 0.0)
-    lit = weight.sum() > 0
     root_lo = x.min(axis=0)
     size = max(float(np.ptp(x, axis=0).max()), 1e-12) * (1 + 1e-9)
     active = np.arange(len(area))
@@ -78,12 +77,11 @@ def build_octree(points: PointSet) -> Octree:
         n = len(keys)
         node_area = np.bincount(inverse, area[active], n)
         node_power = np.stack([np.bincount(inverse, power[active, c], n) for c in range(3)], axis=1)
-        w = weight[active] if lit else area[active]
+        w = weight[active]
         wsum = np.bincount(inverse, w, n)
-        wa = np.bincount(inverse, area[active], n)
-        use_w = wsum > 0
+        use_w = wsum > 0  # a node with no lit point: its points' area-weighted centre
         centre = np.stack([np.where(use_w, np.bincount(inverse, w * x[active, c], n) / np.where(use_w, wsum, 1),
-                                    np.bincount(inverse, area[active] * x[active, c], n) / wa) for c in range(3)], axis=1)
+                                    np.bincount(inverse, area[active] * x[active, c], n) / node_area) for c in range(3)], axis=1)
         first_cell = cells[np.unique(inverse, return_index=True)[1]]
         lo = root_lo + first_cell * cell_size
         leaf = (count <= LEAF) | (depth == MAX_DEPTH)
