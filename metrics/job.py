@@ -21,6 +21,7 @@ from skimage.metrics import structural_similarity
 from metrics import bias, variance_verdict
 from metrics.constant import CONSTANT_SAMPLES
 from metrics.flip import flip_map, map_mean
+from metrics.footprint import FOOTPRINT_NAMES, footprint
 from metrics.timing import TIMING_NAMES, timing
 from metrics.uniformity import UNIFORMITY_NAMES, uniformity
 
@@ -39,7 +40,7 @@ METRIC_NAMES = ("variance_mean", "bias", "bias_ci_low", "bias_ci_high", "bias_st
                 "variance_finite", "tail_index",
                 "tail_index_low", "tail_index_high", "max_sample_ratio", "min_denominator", "rmse", "relmse",
                 "ssim", "flip", "ttuv", "seconds", "probe_rays_per_s", "nan_count", "inf_count") \
-    + UNIFORMITY_NAMES + TIMING_NAMES
+    + UNIFORMITY_NAMES + TIMING_NAMES + FOOTPRINT_NAMES
 
 
 def _masked(a: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -271,7 +272,7 @@ def job_metrics_and_maps(result, reference_mean: np.ndarray | None, mask: np.nda
                probe_rays_per_s=rate(result.probe_rays, result.seconds),
                nan_count=float(nan_count), inf_count=float(inf_count))
     out.update(variance_metrics(result, mask))
-    out.update(uniformity(result.mean, result.var, mask, result.spp), **timing(result))
+    out.update(uniformity(result.mean, result.var, mask, result.spp), **timing(result), **footprint(result))
     maps = {}
     if reference_mean is not None:
         nan_pixels, inf_pixels = broken_pixels(result.mean, reference_mean, mask)
