@@ -194,13 +194,23 @@ def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job
 
 
 
+def _loaded(impl: str, at: str):
+    """The implementation's module for its parameter check, or None when it cannot be loaded: a plug-in
+    that does not import fails its own jobs with the reason, not the suite (docs/plugins.md)."""
+    try:
+        return implementation(impl, field=f"{at}implementations")
+    except InputError:
+        return None
+
+
 def _param_grid(f: "_Fields", g: dict, at: str, impls) -> list[tuple[tuple[str, float], ...]]:
     """The implementation parameters' grid (``params = { name = [values] }``), each checked by every
     implementation's ``check_params``; [()] without parameters."""
     table = g.get("params", {})
+    loaded = {impl: _loaded(impl, at) for impl in impls}
     if "params" not in g:
         for impl in impls:  # an implementation with required parameters refuses a group without them
-            check = getattr(implementation(impl, field=f"{at}implementations"), "check_params", None)
+            check = getattr(loaded[impl], "check_params", None)
             if check is not None:
                 try:
                     check({})
@@ -216,8 +226,8 @@ def _param_grid(f: "_Fields", g: dict, at: str, impls) -> list[tuple[tuple[str, 
             raise f.error(f"{at}params.{name}", f"must be a number or a non-empty list of numbers, got {table[name]!r}")
         lists.append([float(v) for v in values])
     grid = [tuple(zip(names, combo)) for combo in itertools.product(*lists)]
-    for impl in impls:
-        check = getattr(implementation(impl, field=f"{at}implementations"), "check_params", None)
+    for impl in (i for i in impls if loaded[i] is not None):
+        check = getattr(loaded[impl], "check_params", None)
         if check is None:
             raise f.error(f"{at}params", f"implementation {impl!r} takes no parameters")
         for combo in grid:
