@@ -4,7 +4,8 @@
 
 A profile is given as a spec string (``gaussian:v=0.01``, ``skin``,
 ``cubic:R=0.3``, ``burley:d=0.02``; ``gaussian:v=0.01,rm_k=8`` truncates at
-sqrt(8 v) instead of SPEC §2's sqrt(12.46 v)) or as a TOML file of lobes
+sqrt(8 v) instead of SPEC §2's sqrt(12.46 v); ``cycles-burley:color=R:G:B,radius=R:G:B,scale=S``,
+Blender's Subsurface Scattering node, `reference.cycles_burley`) or as a TOML file of lobes
 (a Gaussian lobe may set ``rm_k``)::
 
     name = "fitted"
@@ -23,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from reference.cycles_burley import CyclesNode, parse_cycles_node
 from reference.lobes import BurleyLobe, CubicLobe, GaussianLobe
 from bssrdf_api.errors import InputError
 
@@ -50,6 +52,7 @@ class Profile:
     name: str
     lobes: tuple
     weights: np.ndarray
+    cycles: "CyclesNode | None" = None  # the Blender node it was given as (reference.cycles_burley)
 
     @property
     def rm(self) -> np.ndarray:
@@ -90,6 +93,10 @@ def parse_profile(spec: str | Path) -> Profile:
     if text == "skin":
         return Profile("skin", tuple(GaussianLobe(v) for v in SKIN_VARIANCES), np.array(SKIN_WEIGHTS))
     kind, sep, args = text.partition(":")
+    if sep and kind == "cycles-burley":
+        node = parse_cycles_node(text, args)
+        lobes, weights = node.lobes()
+        return Profile(text, lobes, weights, node)
     if sep and kind in _LOBE_TYPES:
         cls, key = _LOBE_TYPES[kind]
         first, _, option = args.partition(",")
@@ -108,7 +115,8 @@ def parse_profile(spec: str | Path) -> Profile:
     path = Path(text)
     if path.suffix == ".toml" or path.is_file():
         return load_profile_file(path)
-    raise InputError("--profile", f"unknown profile {text!r} (gaussian:v=V, cubic:R=R, burley:d=D, skin, or a .toml file)")
+    raise InputError("--profile", f"unknown profile {text!r} (gaussian:v=V, cubic:R=R, burley:d=D, skin, "
+                                  "cycles-burley:color=R:G:B,radius=R:G:B,scale=S, or a .toml file)")
 
 
 def load_profile_file(path: Path) -> Profile:

@@ -1,0 +1,87 @@
+"""The `cycles` implementation's entry point: an image rendered by Blender Cycles itself.
+
+Cycles runs its own algorithm (the BURLEY disk sampling of ``integrator/subsurface_disk.h``), so the
+strategy argument is not used. The image is `BATCHES` independent Cycles renders of the scene, each
+with its own seed and ``spp / BATCHES`` samples (`bssrdf_api.batches`: contiguous runs); their
+average is the mean, their spread the variance of the mean, the channel covariance and the third
+moment, and they are the batch means, so the bias test, the MDB and the skewness guard read a Cycles
+image as they read ours (docs/statistics.md). Cycles' pixel value is ``L_c(P) / pi`` (its exit
+point is a white diffuse BSDF): the image holds pi times it. Cycles keeps no per-sample values, so
+the image has no tail (its variance verdict is *unknown*).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import numpy as np
+
+from bssrdf_api.batches import BATCHES, batch_counts
+from bssrdf_api.errors import InputError
+from bssrdf_api.results import RenderResult
+from bssrdf_api.rng import rng_for
+from impl_cycles.install import BPY_VERSION, install_command, unavailable
+from impl_cycles.job import scene_job
+from impl_cycles.process import run_child
+from reference.render import primary_hits
+
+ALGORITHM = f"Cycles (bpy {BPY_VERSION}) Subsurface Scattering, method BURLEY"
+
+
+def require_cycles() -> None:
+    """InputError (exit 2) naming why Cycles cannot run here and how to install it."""
+    reason = unavailable()
+    if reason is not None:
+        raise InputError("--impl cycles", f"{reason}; install: {install_command()}")
+
+
+def node_material(profile) -> dict:
+    """The profile as the node's inputs; a profile the node cannot express is an InputError naming it."""
+    node = getattr(profile, "cycles", None)
+    if node is None:
+        raise InputError("--profile", f"{profile.name!r} is not what Cycles' Subsurface Scattering node renders "
+                                      "(one Burley lobe per channel): give cycles-burley:color=R:G:B,radius=R:G:B,scale=S")
+    return {"kind": "burley", "color": list(node.color), "radius": list(node.radius), "scale": node.scale}
+
+
+def batch_seeds(seed: int, *key) -> list[int]:
+    """One Cycles seed per batch, drawn from the job's stream (`bssrdf_api.rng`)."""
+    return [int(s) for s in rng_for(seed, *key, "cycles-seeds").integers(0, 2**31 - 1, BATCHES)]
+
+
+def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, threads=None, key=()) -> RenderResult:
+    """`BATCHES` Cycles renders of `scene` with `material` (impl_cycles.child), as one RenderResult."""
+    start = time.perf_counter()
+    if int(spp) != spp or spp < BATCHES:
+        raise InputError("--spp", f"cycles renders {BATCHES} independent images (one per batch): needs an integer "
+                                  f">= {BATCHES}, got {spp!r}")
+    if int(seed) != seed or seed < 0:
+        raise InputError("--seed", f"must be an integer >= 0, got {seed!r}")
+    require_cycles()
+    _, _, mask = primary_hits(scene)
+    points = primary_hits(scene)[0][mask]
+    lo, hi = (points.min(axis=0), points.max(axis=0)) if len(points) else (np.zeros(3), np.zeros(3))
+    counts = batch_counts(np.zeros(1, dtype=np.int64), int(spp))[0]
+    threads = max(1, int(threads) if threads else (os.cpu_count() or 1))
+    job = scene_job(scene, material, rm_max, lo, hi, batch_seeds(seed, scene.digest, *key), counts, threads)
+    renders, seconds = run_child(job)
+    x = math.pi * renders * mask[None, :, :, None]                       # (B, H, W, 3): L_c(P)
+    w = (counts / counts.sum())[:, None, None, None]
+    mean = (w * x).sum(axis=0)
+    dev = x - mean
+    b = len(counts)
+    var = (dev**2).sum(axis=0) / (b * (b - 1))
+    cov = np.stack([(dev[..., i] * dev[..., j]).sum(axis=0) for i, j in ((0, 1), (0, 2), (1, 2))], axis=-1) / (b * (b - 1))
+    m3 = (dev**3).sum(axis=0) / b**3
+    extra = {"algorithm": ALGORITHM, "render_seconds": float(sum(seconds)), "renders": b, "threads": threads}
+    return RenderResult(mean=mean, var=var, mask=mask, spp=int(spp), seconds=time.perf_counter() - start,
+                        probe_rays=0, extra=extra, cov=cov, m3=m3, batches=np.moveaxis(x, 0, 2))
+
+
+def render(scene, profile, strategy, spp, seed, progress=False, threads=None) -> RenderResult:
+    """Render the scene's camera view in Cycles with the node `profile` stands for (pixels unseen: 0,
+    mask False); `strategy` is not used (Cycles has its own), `progress` neither."""
+    material = node_material(profile)
+    return render_material(scene, material, profile.rm_max, spp, seed, threads, key=(profile.spec,))
