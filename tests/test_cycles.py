@@ -1,0 +1,148 @@
+"""Blender Cycles as an implementation (impl_cycles): every scene-building choice shown by a real Cycles
+render (16 x 16 px), and the `cycles-burley` mapping shown against Cycles' own images.
+
+The bias checks use the harness's own test (metrics.bias, Hotelling's T^2 over the 16 independent
+Cycles renders, each with its own seed): its false-positive rate is the level asked for (1% here),
+measured for batch-mean tests on known-null cases in docs/statistics.md. Its power is shown by the
+mutation `test_mapping_mutation_is_detected`: the mapping of Cycles 2.8 (Burley's albedo fit,
+d 10% smaller at Color 0.8) on the same Cycles render is detected at 1% (p = 0.002).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from bssrdf_api.contract import check_result
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import load_scene, parse_scene
+from impl_cycles import install
+from impl_cycles import render as cycles
+from metrics import bias
+from reference.cycles_burley import truncated_mass
+from reference.exact import exact_image
+from reference.profile import parse_profile
+
+needs_cycles = pytest.mark.skipif(install.unavailable() is not None, reason=str(install.unavailable()))
+GREY = "cycles-burley:color=0.8,radius=1,scale=1"
+COLOURED = "cycles-burley:color=0.8:0.5:1.0,radius=1:0.2:0.1,scale=1"
+
+
+def _scene(name="plane", occluder_x=None, light=None, occluders=True):
+    data = json.loads(json.dumps(load_scene(name).with_resolution((16, 16)).canonical))
+    if not occluders:
+        data["occluders"] = []
+    for occ in data.get("occluders", []):
+        for corner in occ["corners"]:
+            if occluder_x is not None and corner[0] == 0.0:
+                corner[0] = occluder_x
+    if light is not None:
+        data["lights"][0]["direction"] = list(light)
+    return parse_scene(data)
+
+
+def _p(result, ref, mask):
+    err = bias.image_error(result.mean, result.var, ref, mask, result.spp, batches=result.batches,
+                           cov=result.cov, m3=result.m3)
+    return bias.p_value(err)
+
+
+@needs_cycles
+def test_a_fully_lit_plane_is_the_colour_in_every_pixel():
+    """No occluder, light at normal incidence: Cycles' value is Color/pi, the image Color (pi x), in every
+    pixel to float32 rounding: no world light, nothing clamped or denoised, the renormalised profile.
+    Grey Color and Radius: with coloured radii the weights K_c / mean_k K_k vary per sample, and a
+    coloured Color varies per sample too (docs/cycles.md, not explained yet)."""
+    spec = "cycles-burley:color=0.6,radius=0.5,scale=1"
+    r = cycles.render(_scene(occluders=False), parse_profile(spec), None, 16, 0, threads=1)
+    check_result("cycles", r, (16, 16))
+    assert r.mask.all()
+    np.testing.assert_allclose(r.mean, 0.6, rtol=3e-6)
+
+
+@needs_cycles
+def test_the_shadow_step_is_where_the_exact_image_has_it():
+    """A Lambertian control under the plane's occluder moved to x = 0.03 mm (inside pixel column 8, whose
+    centre is x = 0.0625): rays through pixel centres give 0 left of the step and A E right of it, in
+    every pixel (a ray anywhere in the pixel would read 0.76 A E in column 8; Blender's box filter does)."""
+    r = cycles.render_material(_scene(occluder_x=0.03), {"kind": "diffuse", "color": [0.5, 0.25, 1.0]},
+                               1.0, 16, 0, threads=1)
+    x = (np.arange(16) + 0.5) / 16 * 2.0 - 1.0
+    want = np.where(x > 0.03, 1.0, 0.0)[None, :, None] * np.array([0.5, 0.25, 1.0])
+    np.testing.assert_allclose(r.mean, np.broadcast_to(want, r.mean.shape), rtol=3e-6, atol=1e-7)
+
+
+@needs_cycles
+def test_a_lambertian_control_follows_the_cosine_law():
+    """A Diffuse BSDF (Color A) under a sun at 60 degrees from the normal reads A E cos(60) = A / 2."""
+    light = (math.sin(math.pi / 3), 0.0, math.cos(math.pi / 3))
+    r = cycles.render_material(_scene(light=light, occluders=False), {"kind": "diffuse", "color": [0.5, 0.5, 0.5]},
+                               1.0, 16, 0, threads=1)
+    np.testing.assert_allclose(r.mean, 0.25, rtol=3e-6)
+
+
+@needs_cycles
+@pytest.mark.parametrize("spec", [GREY, COLOURED])
+def test_the_mapping_matches_cycles_on_the_plane(spec):
+    """The exact image of `cycles-burley` (d = Radius Scale / 4 pi, weight Color / F(16 d)) is what Cycles
+    renders across the plane's shadow step, moved to x = 0.5 so that the image mean depends on the
+    profile's width (a step centred in the view gives C/2 for any symmetric profile): no bias detected
+    at 1% (1024 spp, 16 renders)."""
+    scene, profile = _scene(occluder_x=0.5), parse_profile(spec)
+    r = cycles.render(scene, profile, None, 1024, 3, threads=1)
+    ref, mask = exact_image(scene, profile)
+    assert _p(r, ref, mask) > 0.01
+
+
+@needs_cycles
+def test_mapping_mutation_is_detected():
+    """Power: Cycles 2.8's mapping (d = l / s, s = 1.9 - A + 3.5 (A - 0.8)^2 = 1.1 at A = 0.8) against the
+    same render is detected at 1% (p = 0.002 with this seed)."""
+    scene = _scene(occluder_x=0.5)
+    r = cycles.render(scene, parse_profile(GREY), None, 1024, 3, threads=1)
+    d = 1.0 / (4.0 * math.pi) / 1.1
+    ref, mask = exact_image(scene, parse_profile(f"burley:d={d}"))
+    assert _p(r, 0.8 / truncated_mass() * ref, mask) < 0.01
+
+
+@needs_cycles
+def test_the_slab_is_brighter_by_the_radial_density():
+    """Through the 0.25 mm slab Cycles is 1.70 x the exact value (grey Radius 1): its disk estimator divides
+    radial densities, K(r) / K(rho) with K(r) = 2 pi r R(r), an extra r / rho >= 1 (docs/cycles.md).
+    The image-mean ratio is 1.70 within 4 standard errors, and the bias is detected."""
+    scene, profile = _scene("slab"), parse_profile(GREY)
+    r = cycles.render(scene, profile, None, 256, 5, threads=1)
+    ref, mask = exact_image(scene, profile)
+    means = r.batches[mask].mean(axis=0)[:, 0] / ref[mask][:, 0].mean()
+    assert abs(means.mean() - 1.700) < 4 * means.std(ddof=1) / math.sqrt(len(means))
+    assert _p(r, ref, mask) < 1e-6
+
+
+def test_a_profile_cycles_cannot_express_is_refused_by_name():
+    for spec in ("gaussian:v=0.01", "skin", "cubic:R=0.3", "burley:d=0.05"):
+        with pytest.raises(InputError, match=spec.split(":")[0]):
+            cycles.render(_scene(), parse_profile(spec), None, 16, 0)
+
+
+def test_without_bpy_cycles_is_refused_with_the_install_command(monkeypatch, tmp_path):
+    monkeypatch.setenv("BSSRDF_BENCH_BPY", str(tmp_path))
+    install.unavailable.cache_clear()
+    try:
+        with pytest.raises(InputError, match="pip install --target"):
+            cycles.render(_scene(), parse_profile(GREY), None, 16, 0)
+    finally:
+        monkeypatch.undo()
+        install.unavailable.cache_clear()
+
+
+def test_the_cycles_burley_spec_is_checked():
+    for bad in ("cycles-burley:color=0.8,radius=1", "cycles-burley:color=0.8,radius=1:0,scale=1",
+                "cycles-burley:color=0,radius=1,scale=1", "cycles-burley:color=a,radius=1,scale=1"):
+        with pytest.raises(InputError):
+            parse_profile(bad)
+    p = parse_profile(COLOURED)
+    assert len(p.lobes) == 3 and np.allclose(p.rm, 16 * np.array([1, 0.2, 0.1]) / (4 * math.pi))
+    assert np.allclose(p.weights.sum(axis=0), np.array([0.8, 0.5, 1.0]) / 0.9963790093708328)
