@@ -13,6 +13,8 @@ $(STAMP): pyproject.toml .ci/system-deps
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[test]'
+	# bpy (Cycles) pins numpy < 2: installed apart, run in a child process (impl_cycles/install.py)
+	$(PY) -m pip install -q --target $(VENV)/bpy 'bpy==5.0.1; python_version == "3.11"'
 	touch $@
 
 run: $(STAMP)

@@ -54,13 +54,15 @@ def _p(result, ref, mask):
 def test_a_fully_lit_plane_is_the_colour_in_every_pixel():
     """No occluder, light at normal incidence: Cycles' value is Color/pi, the image Color (pi x), in every
     pixel to float32 rounding: no world light, nothing clamped or denoised, the renormalised profile.
-    Grey Color and Radius: with coloured radii the weights K_c / mean_k K_k vary per sample, and a
-    coloured Color varies per sample too (docs/cycles.md, not explained yet)."""
-    spec = "cycles-burley:color=0.6,radius=0.5,scale=1"
-    r = cycles.render(_scene(occluders=False), parse_profile(spec), None, 16, 0, threads=1)
+    Only the N-axis probes find the plane (weight 1 / pi_N = 2, the others 0): exact per render only
+    because Cycles' Sobol points split 16 samples 8 / 8 between N and T, B (16 samples per render; with
+    one sample per render each render reads 0 or 2 Color). A grey Radius: with coloured radii the
+    weights K_c / mean_k K_k vary per sample."""
+    r = cycles.render(_scene(occluders=False), parse_profile(COLOURED.replace("radius=1:0.2:0.1", "radius=0.5")),
+                      None, 256, 0, threads=1)
     check_result("cycles", r, (16, 16))
     assert r.mask.all()
-    np.testing.assert_allclose(r.mean, 0.6, rtol=3e-6)
+    np.testing.assert_allclose(r.mean, np.broadcast_to([0.8, 0.5, 1.0], r.mean.shape), rtol=3e-6)
 
 
 @needs_cycles

@@ -1,9 +1,9 @@
 """The package graph runs one way (docs/ARCHITECTURE.md), read from every import statement with `ast`
 (function-local imports included, so a cycle cannot hide inside a function):
 
-    bssrdf_api → reference → impl_numpy | impl_mitsuba → metrics → suites → reports → bssrdf_bench → tools
+    bssrdf_api → reference → impl_numpy | impl_mitsuba | impl_cycles → metrics → suites → reports → bssrdf_bench → tools
 
-A package imports only packages of lower layers; the two implementations do not import each other.
+A package imports only packages of lower layers; the implementations do not import each other.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import graphlib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = {"bssrdf_api": 0, "reference": 1, "impl_numpy": 2, "impl_mitsuba": 2, "metrics": 3, "suites": 4,
+LAYERS = {"bssrdf_api": 0, "reference": 1, "impl_numpy": 2, "impl_mitsuba": 2, "impl_cycles": 2, "metrics": 3, "suites": 4,
           "reports": 5, "bssrdf_bench": 6, "tools": 7}
 THIRD_PARTY_HOMES = {"mitsuba": {"impl_mitsuba", "bssrdf_bench"}, "drjit": {"impl_mitsuba", "bssrdf_bench"}}
 
