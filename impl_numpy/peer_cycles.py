@@ -42,10 +42,11 @@ def closure_pmf(profile) -> np.ndarray:
     return mean / mean.sum()
 
 
-def sample_probes(profile, P, frames, rng) -> PeerProbes:
+def sample_probes(profile, P, frames, rng, pmf=None) -> PeerProbes:
+    """The probe segments; `pmf` the lobe choice (default Cycles 2.8's `closure_pmf`)."""
     frames = cycles_frames(frames[:, 0])
     u_closure, disk_v = rng.random((2, len(P)))
-    lobe, disk_u = choose_rescaled(np.cumsum(closure_pmf(profile)), u_closure)
+    lobe, disk_u = choose_rescaled(np.cumsum(closure_pmf(profile) if pmf is None else pmf), u_closure)
     r = per_lobe(profile, lobe, disk_u, lambda lobe_k, u: lobe_k.warp(u))
     axis, disk_v = choose_rescaled(AXIS_CDF, disk_v)
     disk_n, disk_t, disk_b = disk_vectors(frames, axis, _ORDER)
@@ -60,16 +61,17 @@ def select(probes, ray, normal, n, rng):
     return select_hits(ray, n, "reservoir-4", rng)
 
 
-def weigh(profile, probes, ray, offset, normal):
-    """Cycles' eval (h, 3) and the density it divides by, pdf / axis weight (h,)."""
+def weigh(profile, probes, ray, offset, normal, pmf=None, kernel=cycles_kernel):
+    """Cycles' eval (h, 3) and the density it divides by, pdf / axis weight (h,); `pmf` and `kernel`
+    (eval, pdf of one lobe) default to Cycles 2.8's."""
     d = np.sqrt(np.einsum("hi,hi->h", offset, offset))
     r = probes.r[ray]
-    q = closure_pmf(profile)
+    q = closure_pmf(profile) if pmf is None else pmf
     evals = np.zeros((len(d), 3))
     pdf = np.zeros(len(d))
     for k, lobe in enumerate(profile.lobes):
-        eval_k, _ = cycles_kernel(lobe, d)
-        _, pdf_k = cycles_kernel(lobe, r)
+        eval_k, _ = kernel(lobe, d)
+        _, pdf_k = kernel(lobe, r)
         evals += eval_k[:, None] * profile.weights[k]
         pdf += q[k] * pdf_k
     frames = np.take(probes.frames, ray, axis=0)

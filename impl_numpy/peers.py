@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from impl_numpy import peer_appleseed, peer_cycles, peer_pbrt
+from impl_numpy import peer_appleseed, peer_cycles, peer_cycles50, peer_pbrt
 from impl_numpy.irradiance import irradiance
 from impl_numpy.multi_hit import probe_hits
 from bssrdf_api.scene import HalfSpace
 
-PEER_MODULES = {"pbrt-v3": peer_pbrt, "cycles-2.8": peer_cycles, "appleseed": peer_appleseed}
+PEER_MODULES = {"pbrt-v3": peer_pbrt, "cycles-2.8": peer_cycles, "appleseed": peer_appleseed,
+                "cycles-5.0": peer_cycles50.SHIPPED, "cycles-5.0-area": peer_cycles50.AREA}
 
 
 def _surface(obj, normal: np.ndarray) -> np.ndarray:

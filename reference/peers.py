@@ -38,7 +38,8 @@ CYCLES_BURLEY_TRUNCATE_CDF = 0.9963790093708328
 
 def peer_contributions(scene, profile: Profile, peer: str, p, n, spp: int, rng) -> np.ndarray:
     """Per-sample sums at point `p` with normal `n` for a named peer, shape (spp, 3)."""
-    return {"pbrt-v3": pbrt_v3, "cycles-2.8": cycles_28, "appleseed": appleseed}[peer](
+    return {"pbrt-v3": pbrt_v3, "cycles-2.8": cycles_28, "appleseed": appleseed, "cycles-5.0": cycles_50,
+            "cycles-5.0-area": cycles_50_area}[peer](
         scene, profile, np.asarray(p, dtype=np.float64), np.asarray(n, dtype=np.float64), spp, rng)
 
 
@@ -127,7 +128,7 @@ def cycles_kernel(lobe, r) -> tuple[np.ndarray, np.ndarray]:
     return value, value
 
 
-def cycles_28(scene, profile, p, n, spp, rng):
+def cycles_28(scene, profile, p, n, spp, rng, q=None, kernel=None):
     """Cycles 2.8 subsurface_scatter_disk / subsurface_scatter_eval (kernel_subsurface.h).
 
     Frame make_orthonormals(Ng); axis 1/2, 1/4, 1/4; closure (our lobe) by its mean
@@ -136,7 +137,8 @@ def cycles_28(scene, profile, p, n, spp, rng):
     heuristic on the axis pick alone); r is the sampled radius, for every lobe.
     """
     frame = _frame(n, cycles_basis)
-    q = profile.weights.mean(axis=1) / profile.weights.mean(axis=1).sum()
+    q = profile.weights.mean(axis=1) / profile.weights.mean(axis=1).sum() if q is None else q
+    kernel = cycles_kernel if kernel is None else kernel
     u = rng.random((spp, 4))
     axis = choose_index(PEER_AXIS_PMF, u[:, 0])
     lobe = choose_index(q, u[:, 1])
@@ -144,8 +146,8 @@ def cycles_28(scene, profile, p, n, spp, rng):
     rm = profile.rm[lobe]
     hits, normals, valid = probe_crossings(scene, frame, p, axis, r, 2.0 * np.pi * u[:, 3], np.sqrt(rm**2 - r**2))
     d = np.linalg.norm(hits - p, axis=-1)
-    evals = np.stack([cycles_kernel(lobe_k, d)[0] for lobe_k in profile.lobes], axis=-1)   # (spp, h, K)
-    pdfs = np.stack([cycles_kernel(lobe_k, r)[1] for lobe_k in profile.lobes], axis=-1)    # (spp, K)
+    evals = np.stack([kernel(lobe_k, d)[0] for lobe_k in profile.lobes], axis=-1)   # (spp, h, K)
+    pdfs = np.stack([kernel(lobe_k, r)[1] for lobe_k in profile.lobes], axis=-1)    # (spp, K)
     e = irradiance(scene, hits.reshape(-1, 3), normals.reshape(-1, 3)).reshape(hits.shape)
     numerator = np.where(valid[..., None], (evals @ profile.weights) * e, 0.0)
     _, cos_a = _radii_and_cosines(frame, p, hits, normals)
@@ -154,6 +156,43 @@ def cycles_28(scene, profile, p, n, spp, rng):
     density = (pdfs @ q)[:, None] / np.where(mis > 0, mis, np.inf)
     per_hit = _ratio(numerator, density, valid)
     return select_hits(per_hit, valid, "reservoir-4", rng.random(valid.shape))
+
+
+# --- Cycles 5.0 --------------------------------------------------------------------------------
+
+def cycles_channel_pmf(profile: Profile) -> np.ndarray:
+    """Cycles 5.0's ``bssrdf_sample``: a channel uniformly among those with a radius (all three for a
+    `cycles-burley` profile), so lobe k (one per distinct d) with n_k / 3, n_k its channels; its
+    ``bssrdf_pdf`` is the same mean over channels. Only for the node's profiles."""
+    node = getattr(profile, "cycles", None)
+    if node is None:
+        raise InputError("--strategy", f"cycles-5.0 models Cycles' Subsurface Scattering node: give a "
+                                       f"cycles-burley:color=R:G:B,radius=R:G:B,scale=S profile, not {profile.name!r}")
+    d = node.d()
+    return np.array([np.count_nonzero(d == lobe.d) for lobe in profile.lobes]) / len(d)
+
+
+def cycles_50(scene, profile, p, n, spp, rng):
+    """Cycles 5.0 ``subsurface_disk`` (integrator/subsurface_disk.h, closure/bssrdf.h; blender/cycles 97dbe6f).
+
+    Cycles 2.8's disk probe (`cycles_28`: frame, axes, <= 4 hits, the power heuristic on the axis pick
+    alone, no ``|x - P| < Rm`` cut, Burley's radial K) with the channel picked uniformly and the pdf the
+    mean over channels (`cycles_channel_pmf`). Cycles resamples one of its <= 4 hits by weight; the sum
+    of their weights kept here has the same expectation.
+    """
+    return cycles_28(scene, profile, p, n, spp, rng, q=cycles_channel_pmf(profile))
+
+
+def area_kernel(lobe, r) -> tuple[np.ndarray, np.ndarray]:
+    """`cycles_kernel` with area densities: Burley's R(r) and R(r) / F(Rm), not 2 pi r R(r)."""
+    r = np.asarray(r, dtype=np.float64)
+    value = np.where(r < lobe.rm, lobe.R(r), 0.0)
+    return value, value / CYCLES_BURLEY_TRUNCATE_CDF
+
+
+def cycles_50_area(scene, profile, p, n, spp, rng):
+    """`cycles_50` with one step corrected: eval and pdf as area densities (docs/cycles.md)."""
+    return cycles_28(scene, profile, p, n, spp, rng, q=cycles_channel_pmf(profile), kernel=area_kernel)
 
 
 # --- appleseed ---------------------------------------------------------------------------------

@@ -19,6 +19,9 @@ HIT_MODES = ("all", "uniform-one", "reservoir-4")
 UNIFORM_DISK = "uniform-disk"
 # Published implementations reproduced as named strategies (issue 8; reference/peers.py).
 PEERS = ("pbrt-v3", "cycles-2.8", "appleseed")
+# Cycles 5.0's disk sampling, for the profiles of its Subsurface Scattering node (cycles-burley) only,
+# as shipped and with its radial densities replaced by area densities (docs/cycles.md).
+NODE_PEERS = ("cycles-5.0", "cycles-5.0-area")
 
 
 @dataclass(frozen=True)
@@ -40,8 +43,8 @@ class Strategy:
             raise InputError("--hits", f"must be one of {', '.join(HIT_MODES)}, got {self.hits!r}")
         if self.baseline and (self.axis, self.lobe, self.hits) != ("normal", "mis", "all"):
             raise InputError("--strategy", "uniform-disk fixes axis normal, lobe mis, hits all")
-        if self.peer is not None and self.peer not in PEERS:
-            raise InputError("--strategy", f"unknown peer {self.peer!r} (known: {', '.join(PEERS)})")
+        if self.peer is not None and self.peer not in PEERS + NODE_PEERS:
+            raise InputError("--strategy", f"unknown peer {self.peer!r} (known: {', '.join(PEERS + NODE_PEERS)})")
 
     @classmethod
     def uniform_disk(cls) -> "Strategy":
@@ -56,7 +59,7 @@ class Strategy:
         """Inverse of `name`: ``uniform-disk``, a peer name, or ``AXIS/LOBE/HITS``."""
         if name == UNIFORM_DISK:
             return cls.uniform_disk()
-        if name in PEERS:
+        if name in PEERS + NODE_PEERS:
             return cls.peer_strategy(name)
         parts = name.split("/")
         if len(parts) != 3:

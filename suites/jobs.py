@@ -20,6 +20,10 @@ from importlib import metadata
 from bssrdf_api.rng import rng_for
 from bssrdf_api.scene import Scene, load_scene
 
+# Implementations that run their own sampler (Blender Cycles): one job per grid cell whatever the
+# group's strategies, stored under this strategy name, and only for the profiles they can express
+# (suites.suite lists the others as not applicable).
+OWN_SAMPLER = {"cycles": "cycles-disk"}
 SEED_BOUND = 2**31  # derived seeds fit a signed 32-bit int (Mitsuba takes uint32)
 
 

@@ -44,10 +44,10 @@ from reference.profile import parse_profile
 from reference.strategy import Strategy
 from bssrdf_api.errors import InputError
 from bssrdf_api.registry import GROUND_TRUTH, implementation_names
-from suites.jobs import Job
+from suites.jobs import OWN_SAMPLER, Job
 from bssrdf_api.scene import BUILTIN_SCENES, load_scene
 
-BUILTIN_SUITES = ("smoke", "nightly", "stability", "perf", "claims", "calibration")
+BUILTIN_SUITES = ("smoke", "nightly", "stability", "perf", "claims", "calibration", "cycles")
 MAX_RESOLUTION = 8192
 
 _SUITE_KEYS = {"name", "description", "seeds", "resolution", "groups"}
@@ -64,6 +64,7 @@ class Suite:
     description: str
     source: str
     jobs: tuple[Job, ...]
+    not_applicable: tuple[str, ...] = ()  # "impl × profile: why", for cells no job can render
 
     @property
     def digest(self) -> str:
@@ -122,7 +123,19 @@ def parse_suite(data: dict, source: str = "<dict>", base: Path | None = None) ->
             raise f.error(f"groups[{i}]", "must be a table")
         for job in _expand_group(f, group, f"groups[{i}].", seeds, resolution):
             jobs.setdefault(job.key, job)
-    return Suite(name=name, description=description, source=source, jobs=tuple(jobs.values()))
+    cells = list(jobs.values())
+    return Suite(name=name, description=description, source=source,
+                 jobs=tuple(job for job in cells if _not_applicable(f, job) is None),
+                 not_applicable=tuple(dict.fromkeys(r for job in cells if (r := _not_applicable(f, job)))))
+
+
+def _not_applicable(f: "_Fields", job: Job) -> str | None:
+    """Why an implementation with its own sampler cannot render the job's profile (None: it can)."""
+    if job.impl not in OWN_SAMPLER:
+        return None
+    if getattr(parse_profile(f.located(job.profile)), "cycles", None) is None:
+        return f"{job.impl} × {job.profile}: not a Cycles Subsurface Scattering node (cycles-burley:...)"
+    return None
 
 
 def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job]:
@@ -171,8 +184,8 @@ def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job
     profiles = [f.profile(p, f"{at}profiles[{j}]") for j, p in enumerate(f.str_list(g, "profiles", at))]
     strategies = [f.strategy(s, f"{at}strategies[{j}]") for j, s in enumerate(f.str_list(g, "strategies", at))]
     compare = f.choice(g, "compare", at, ("exact", "none"), "exact")
-    return [Job(impl=impl, scene=s, resolution=resolution, profile=p, strategy=st, spp=n, seed=seed,
-                compare=compare, scene_src=f.located(s), profile_src=f.located(p))
+    return [Job(impl=impl, scene=s, resolution=resolution, profile=p, strategy=OWN_SAMPLER.get(impl, st), spp=n,
+                seed=seed, compare=compare, scene_src=f.located(s), profile_src=f.located(p))
             for s in scenes for p in profiles for impl in impls for st in strategies for n in spp for seed in seeds]
 
 

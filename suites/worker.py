@@ -30,7 +30,7 @@ from bssrdf_api.exr import split_channels
 from reference.profile import parse_profile
 from reference.strategy import Strategy
 from metrics.job import job_metrics_and_maps
-from suites.jobs import Job, Reference
+from suites.jobs import OWN_SAMPLER, Job, Reference
 from suites.versions import code_versions
 from bssrdf_api.scene import load_scene
 
@@ -84,7 +84,7 @@ def render_job(job: Job, threads: int | None = None):
         return render_ground_truth(scene, _medium(job.medium_src or job.medium), job.spp, job.derived_seed,
                                    cache_dir=None)  # a job renders: its time is measured
     profile = parse_profile(job.profile_src or job.profile)
-    strategy = Strategy.parse(job.strategy)
+    strategy = None if job.impl in OWN_SAMPLER else Strategy.parse(job.strategy)
     impl = implementation(job.impl, field="implementations")
     return render_checked(job.impl, impl, scene, profile, strategy, job.spp, job.derived_seed, threads)
 

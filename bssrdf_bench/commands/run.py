@@ -81,6 +81,8 @@ def run(args) -> int:
         store = Store(args.store)
         if not args.json:
             print(f"suite {suite.name}: {len(suite.jobs)} jobs on {pool.describe()}, store {store.path}")
+            for cell in suite.not_applicable:
+                print(f"not applicable: {cell}")
         summary = run_suite(suite, store, pool, resume=args.resume)
     finally:
         pool.close()
