@@ -34,6 +34,7 @@ def _sphere_object(bpy, name, sphere):
     bmesh.ops.create_icosphere(bm, subdivisions=sphere["subdivisions"], radius=sphere["radius"])
     bm.to_mesh(mesh)
     bm.free()
+    mesh.shade_smooth()  # the exit point's diffuse BSDF takes the interpolated normal (the disk, Ng)
     obj = bpy.data.objects.new(name, mesh)
     obj.location = sphere["center"]
     bpy.context.scene.collection.objects.link(obj)
@@ -184,6 +185,8 @@ def main(argv) -> int:
 
     scene = build(bpy, job)
     if job.get("blend"):
+        scene.cycles.samples = job["export_samples"]
+        scene.render.filepath = "//render.exr"
         bpy.ops.wm.save_as_mainfile(filepath=job["blend"])
     render_all(bpy, scene, job, out_dir)
     return 0

@@ -21,15 +21,17 @@ class CyclesFailed(RuntimeError):
     """The child process exited with an error (its last lines of output are the message)."""
 
 
-def run_child(job: dict, blend: str | None = None) -> tuple[np.ndarray, list[float]]:
+def run_child(job: dict, blend: str | None = None, export_samples: int = 0) -> tuple[np.ndarray, list[float]]:
     """Render `job` (impl_cycles.job.scene_job): Cycles' values (renders, H, W, 3) float64 and each render's
-    seconds. With `blend`, the scene is also saved there as a .blend file."""
+    seconds. With `blend`, the scene is first saved there as a .blend file set to `export_samples`."""
     with tempfile.TemporaryDirectory(prefix="bssrdf-cycles-") as tmp:
         tmp = Path(tmp)
-        (tmp / "job.json").write_text(json.dumps(dict(job, blend=blend)))
+        (tmp / "job.json").write_text(json.dumps(dict(job, blend=blend, export_samples=export_samples)))
         done = subprocess.run(child_command(str(tmp / "job.json"), str(tmp)), capture_output=True, text=True)
         if done.returncode != 0:
             tail = "\n".join((done.stderr or done.stdout).strip().splitlines()[-5:])
             raise CyclesFailed(f"the Cycles process exited with {done.returncode}: {tail}")
+        if not job["seeds"]:
+            return np.zeros((0,)), []
         renders = np.stack([np.load(tmp / f"render-{k}.npy") for k in range(len(job["seeds"]))]).astype(np.float64)
         return renders, json.loads((tmp / "seconds.json").read_text())

@@ -12,6 +12,7 @@ the image has no tail (its variance verdict is *unknown*).
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import time
@@ -20,12 +21,18 @@ import numpy as np
 
 from bssrdf_api.batches import BATCHES, batch_counts
 from bssrdf_api.errors import InputError
-from bssrdf_api.results import RenderResult
+from bssrdf_api.files import atomic_write
+from bssrdf_api.results import PointEstimate, RenderResult
+from bssrdf_api.scene import parse_scene
 from bssrdf_api.rng import rng_for
 from impl_cycles.install import BPY_VERSION, install_command, unavailable
 from impl_cycles.job import scene_job
 from impl_cycles.process import run_child
 from reference.render import primary_hits
+from reference.surface import surface_normal
+
+POINT_CAMERA_OFFSET = 1e-2  # mm: the camera of `estimate_point` sits this far out along N
+POINT_PIXELS = 5  # Blender renders at least 4 x 4 pixels: an odd count puts the middle one's centre on P
 
 ALGORITHM = f"Cycles (bpy {BPY_VERSION}) Subsurface Scattering, method BURLEY"
 
@@ -51,6 +58,15 @@ def batch_seeds(seed: int, *key) -> list[int]:
     return [int(s) for s in rng_for(seed, *key, "cycles-seeds").integers(0, 2**31 - 1, BATCHES)]
 
 
+def _job(scene, material: dict, rm_max: float, seeds, counts, threads=None):
+    """The child's job for `scene`, and the mask of the pixels that see the object."""
+    points, _, mask = primary_hits(scene)
+    seen = points[mask]
+    lo, hi = (seen.min(axis=0), seen.max(axis=0)) if len(seen) else (np.zeros(3), np.zeros(3))
+    threads = max(1, int(threads) if threads else (os.cpu_count() or 1))
+    return scene_job(scene, material, rm_max, lo, hi, seeds, counts, threads), mask
+
+
 def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, threads=None, key=()) -> RenderResult:
     """`BATCHES` Cycles renders of `scene` with `material` (impl_cycles.child), as one RenderResult."""
     start = time.perf_counter()
@@ -60,12 +76,9 @@ def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, t
     if int(seed) != seed or seed < 0:
         raise InputError("--seed", f"must be an integer >= 0, got {seed!r}")
     require_cycles()
-    _, _, mask = primary_hits(scene)
-    points = primary_hits(scene)[0][mask]
-    lo, hi = (points.min(axis=0), points.max(axis=0)) if len(points) else (np.zeros(3), np.zeros(3))
     counts = batch_counts(np.zeros(1, dtype=np.int64), int(spp))[0]
-    threads = max(1, int(threads) if threads else (os.cpu_count() or 1))
-    job = scene_job(scene, material, rm_max, lo, hi, batch_seeds(seed, scene.digest, *key), counts, threads)
+    job, mask = _job(scene, material, rm_max, batch_seeds(seed, scene.digest, *key), counts, threads)
+    threads = job["threads"]
     renders, seconds = run_child(job)
     x = math.pi * renders * mask[None, :, :, None]                       # (B, H, W, 3): L_c(P)
     w = (counts / counts.sum())[:, None, None, None]
@@ -85,3 +98,35 @@ def render(scene, profile, strategy, spp, seed, progress=False, threads=None) ->
     mask False); `strategy` is not used (Cycles has its own), `progress` neither."""
     material = node_material(profile)
     return render_material(scene, material, profile.rm_max, spp, seed, threads, key=(profile.spec,))
+
+
+def point_scene(scene, point):
+    """`scene` seen by a small orthographic camera (`POINT_PIXELS`, 1 um pixels) looking at `point` along -N
+    from just outside, its middle pixel's ray through `point`."""
+    p = np.asarray(point, dtype=np.float64)
+    n = surface_normal(scene.object, p)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    data = json.loads(json.dumps(scene.canonical))
+    data["camera"] = {"type": "orthographic", "origin": (p + POINT_CAMERA_OFFSET * n).tolist(), "target": p.tolist(),
+                      "up": np.cross(n, helper).tolist(), "width": 1e-3 * POINT_PIXELS,
+                      "resolution": [POINT_PIXELS, POINT_PIXELS]}
+    return parse_scene(data, source=scene.source)
+
+
+def estimate_point(scene, profile, strategy, point, spp, seed) -> PointEstimate:
+    """L_c(P) at `point` from Cycles: the middle pixel of `point_scene`, its error from the 16 renders."""
+    r = render(point_scene(scene, point), profile, strategy, spp, seed, threads=None)
+    i = POINT_PIXELS // 2
+    if not r.mask[i, i]:
+        raise InputError("--at", f"the camera ray towards {np.asarray(point).tolist()} does not reach it")
+    return PointEstimate(value=r.mean[i, i], stderr=np.sqrt(r.var[i, i]), samples=r.spp, seconds=r.seconds,
+                         probe_rays=0, warnings=r.warnings)
+
+
+def export_blend(scene, profile, path, spp: int) -> None:
+    """`scene` with the node `profile` stands for, as a .blend file that renders it at `spp` samples
+    (Cycles' pixel value is L_c(P) / pi)."""
+    require_cycles()
+    job, _ = _job(scene, node_material(profile), profile.rm_max, [0], [int(spp)])
+    atomic_write(path, lambda tmp: run_child(dict(job, seeds=[], samples=[]), blend=str(tmp),
+                                             export_samples=int(spp)))
