@@ -148,3 +148,75 @@ def test_the_cycles_burley_spec_is_checked():
     p = parse_profile(COLOURED)
     assert len(p.lobes) == 3 and np.allclose(p.rm, 16 * np.array([1, 0.2, 0.1]) / (4 * math.pi))
     assert np.allclose(p.weights.sum(axis=0), np.array([0.8, 0.5, 1.0]) / 0.9963790093708328)
+
+
+@needs_cycles
+def test_cycles_and_our_model_of_it_agree_on_the_slab():
+    """Real Cycles and the fast path's `cycles-5.0` (its algorithm read from the source), compared with each
+    other, not with the exact value: image means within 4 standard errors of their difference (coloured
+    radii, the slab's largest deviations from the exact value: 1.38 R, 6.3 G)."""
+    from impl_numpy.render import render as fast_render
+    from reference.strategy import Strategy
+
+    scene, profile = _scene("slab"), parse_profile("cycles-burley:color=0.8,radius=1:0.2:0.1,scale=1")
+    a = cycles.render(scene, profile, None, 512, 7, threads=1)
+    b = fast_render(scene, profile, Strategy.parse("cycles-5.0"), 512, 7, threads=1)
+    mask = a.mask
+    for r in (a, b):
+        assert np.array_equal(r.mask, mask)
+    means = [r.batches[mask].mean(axis=0) for r in (a, b)]                  # (16, 3) image means per batch
+    d = means[0].mean(axis=0) - means[1].mean(axis=0)
+    se = np.sqrt(sum(m.var(axis=0, ddof=1) / len(m) for m in means))
+    assert np.all(np.abs(d[:2]) < 4 * se[:2]), (d, se)
+
+
+@needs_cycles
+def test_estimate_point_is_the_pixel_through_the_point():
+    """The point estimate (a 5 x 5 camera whose middle ray hits the point) on a fully lit plane: Color."""
+    est = cycles.estimate_point(_scene(occluders=False), parse_profile("cycles-burley:color=0.6,radius=0.5,scale=1"),
+                                None, (0.3, -0.2, 0.0), 256, 0)
+    np.testing.assert_allclose(est.value, 0.6, rtol=3e-6)
+
+
+@needs_cycles
+def test_the_exported_blend_renders_the_scene(tmp_path):
+    """`export` writes a .blend that Blender opens and renders as the harness does: Color / pi on the lit
+    plane (Cycles' own value, before the harness's pi)."""
+    import subprocess
+
+    path = tmp_path / "plane.blend"
+    cycles.export_blend(_scene(occluders=False), parse_profile("cycles-burley:color=0.6,radius=0.5,scale=1"), path, 16)
+    script = (f"import bpy, numpy; bpy.ops.wm.open_mainfile(filepath={str(path)!r}); s = bpy.context.scene; "
+              f"s.render.filepath = {str(tmp_path / 'r.exr')!r}; bpy.ops.render.render(write_still=True); "
+              f"i = bpy.data.images.load({str(tmp_path / 'r.exr')!r}); "
+              "p = numpy.array(i.pixels[:]).reshape(-1, 4)[:, :3]; print('RANGE', p.min(), p.max())")
+    cmd = install.child_command()
+    out = subprocess.run([cmd[0], "-S", "-c", f"import sys; sys.path.insert(0, {str(install.bpy_dir())!r}); {script}"],
+                         capture_output=True, text=True, check=True).stdout
+    lo, hi = (float(x) for x in out.split("RANGE")[1].split())
+    assert lo == pytest.approx(0.6 / math.pi, rel=3e-6) and hi == pytest.approx(0.6 / math.pi, rel=3e-6)
+
+
+def test_a_suite_marks_what_cycles_cannot_render_not_applicable():
+    from suites.suite import parse_suite
+
+    suite = parse_suite({"name": "t", "groups": [{
+        "scenes": ["plane"], "implementations": ["cycles", "embree"], "profiles": ["skin", GREY],
+        "strategies": ["mis-pbrt/mis/all", "mis-uniform/mis/all"], "spp": [32]}]})
+    cycles_jobs = [j for j in suite.jobs if j.impl == "cycles"]
+    assert [(j.profile, j.strategy) for j in cycles_jobs] == [(GREY, "cycles-disk")]
+    assert len([j for j in suite.jobs if j.impl == "embree"]) == 4
+    assert suite.not_applicable == ("cycles × skin: not a Cycles Subsurface Scattering node (cycles-burley:...)",)
+
+
+@needs_cycles
+def test_a_cycles_job_runs_in_the_worker():
+    from suites.suite import parse_suite
+    from suites.worker import render_job
+
+    suite = parse_suite({"name": "t", "resolution": [16, 16], "groups": [{
+        "scenes": ["slab"], "implementations": ["cycles"], "profiles": [GREY], "strategies": ["mis-pbrt/mis/all"],
+        "spp": [32]}]})
+    result = render_job(suite.jobs[0], threads=1)
+    check_result("cycles", result, (16, 16))
+    assert result.batches.shape == (16, 16, 16, 3)

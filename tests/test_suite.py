@@ -39,7 +39,7 @@ def test_duplicate_jobs_across_groups_run_once():
 @pytest.mark.parametrize("change, field", [
     ({"spp": [0]}, "groups[0].spp"),
     ({"spp": "many"}, "groups[0].spp"),
-    ({"implementations": ["cycles"]}, "groups[0].implementations[0]"),
+    ({"implementations": ["no-such-renderer"]}, "groups[0].implementations[0]"),
     ({"implementations": ["reference", "mitsuba"]}, "groups[0].implementations"),
     ({"strategies": ["sideways/mis/all"]}, "groups[0].strategies[0]"),
     ({"profiles": ["gaussian:v=-1"]}, "groups[0].profiles[0]"),

@@ -1,0 +1,64 @@
+"""Our model of Cycles 5.0's disk sampling (`cycles-5.0`, reference/peers.py and impl_numpy/peer_cycles50.py)
+and the same with its radial densities replaced by area densities (`cycles-5.0-area`), against a closed
+form of what the shipped estimator converges to on the 0.25 mm slab (docs/cycles.md).
+
+At P = (1.5, 0, 0) on the slab's front face the back face is lit over the whole probe disk, only the
+N probes reach it (weight 1 / pi_N), and Cycles' weight K(d) / K(rho) with K(r) = 2 pi r R(r) makes
+its expectation (1/F) int_0^sqrt(Rm^2 - t^2) 2 pi d R(d) drho, d = sqrt(rho^2 + t^2), against the
+exact (1/F) int 2 pi rho R(d) drho: a ratio of 1.7000 for Radius 1 (Scale 1).
+
+Each check is a z test at |z| < 4 (two-sided false-positive rate 6e-5 per check, 8 checks: 5e-4;
+the estimates are normal at these sample counts, their samples bounded). Power: the shipped model is
+the area model with one step mutated, and the area check rejects it at z > 100; the ratio check
+rejects a model 1% off (z ~ 8 at 400 000 samples).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import load_scene
+from impl_numpy import render as fast
+from reference import render as ref
+from reference.exact import exact_value
+from reference.profile import parse_profile
+from reference.strategy import Strategy
+
+SPEC = "cycles-burley:color=0.8,radius=1,scale=1"
+POINT = (1.5, 0.0, 0.0)
+
+
+def radial_ratio(d: float, t: float) -> float:
+    """The shipped estimator's expectation over the exact value on a fully lit back face at depth t."""
+    R = lambda r: (math.exp(-r / d) + math.exp(-r / (3 * d))) / (8 * math.pi * d * r)
+    top = math.sqrt((16 * d) ** 2 - t * t)
+    shipped = integrate.quad(lambda p: math.hypot(p, t) * R(math.hypot(p, t)), 0, top, limit=200)[0]
+    exact = integrate.quad(lambda p: p * R(math.hypot(p, t)), 0, top, limit=200)[0]
+    return shipped / exact
+
+
+@pytest.mark.parametrize("impl", [ref, fast], ids=["reference", "embree"])
+@pytest.mark.parametrize("peer, expected", [("cycles-5.0", None), ("cycles-5.0-area", 1.0)])
+def test_the_model_converges_to_the_closed_form(impl, peer, expected):
+    scene, profile = load_scene("slab"), parse_profile(SPEC)
+    want = radial_ratio(1 / (4 * math.pi), 0.25) if expected is None else expected
+    exact = exact_value(scene, profile, POINT)[0]
+    est = impl.estimate_point(scene, profile, Strategy.parse(peer), POINT, 400_000, 11)
+    z = (est.value[0] / exact - want) / (est.stderr[0] / exact)
+    assert abs(z) < 4, (peer, est.value[0] / exact, want)
+
+
+def test_the_closed_form_is_the_measured_ratio():
+    """The ratio docs/cycles.md quotes for the slab (Radius 1)."""
+    assert radial_ratio(1 / (4 * math.pi), 0.25) == pytest.approx(1.7000, abs=5e-5)
+
+
+@pytest.mark.parametrize("peer", ["cycles-5.0", "cycles-5.0-area"])
+def test_the_model_needs_a_cycles_profile(peer):
+    with pytest.raises(InputError, match="skin"):
+        ref.estimate_point(load_scene("slab"), parse_profile("skin"), Strategy.parse(peer), POINT, 16, 0)
