@@ -61,9 +61,10 @@ def select(probes, ray, normal, n, rng):
     return select_hits(ray, n, "reservoir-4", rng)
 
 
-def weigh(profile, probes, ray, offset, normal, pmf=None, kernel=cycles_kernel):
+def weigh(profile, probes, ray, offset, normal, pmf=None, kernel=cycles_kernel, cut=False):
     """Cycles' eval (h, 3) and the density it divides by, pdf / axis weight (h,); `pmf` and `kernel`
-    (eval, pdf of one lobe) default to Cycles 2.8's."""
+    (eval, pdf of one lobe) default to Cycles 2.8's; `cut` leaves out the pdf of a lobe whose Rm the
+    hit lies beyond (cycles-5.0-area-cut)."""
     d = np.sqrt(np.einsum("hi,hi->h", offset, offset))
     r = probes.r[ray]
     q = closure_pmf(profile) if pmf is None else pmf
@@ -73,7 +74,7 @@ def weigh(profile, probes, ray, offset, normal, pmf=None, kernel=cycles_kernel):
         eval_k, _ = kernel(lobe, d)
         _, pdf_k = kernel(lobe, r)
         evals += eval_k[:, None] * profile.weights[k]
-        pdf += q[k] * pdf_k
+        pdf += q[k] * (np.where(d < lobe.rm, pdf_k, 0.0) if cut else pdf_k)
     frames = np.take(probes.frames, ray, axis=0)
     pick = PEER_AXIS_PMF * np.abs(np.einsum("hij,hj->hi", frames, normal))   # pick_a |a . Ng|
     chosen = pick[np.arange(len(d)), probes.axis_index[ray]]

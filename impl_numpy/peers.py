@@ -22,7 +22,8 @@ from impl_numpy.multi_hit import probe_hits
 from bssrdf_api.scene import HalfSpace
 
 PEER_MODULES = {"pbrt-v3": peer_pbrt, "cycles-2.8": peer_cycles, "appleseed": peer_appleseed,
-                "cycles-5.0": peer_cycles50.SHIPPED, "cycles-5.0-area": peer_cycles50.AREA}
+                "cycles-5.0": peer_cycles50.SHIPPED, "cycles-5.0-area": peer_cycles50.AREA,
+                "cycles-5.0-area-cut": peer_cycles50.AREA_CUT}
 
 
 def _surface(obj, normal: np.ndarray) -> np.ndarray:

@@ -39,7 +39,7 @@ CYCLES_BURLEY_TRUNCATE_CDF = 0.9963790093708328
 def peer_contributions(scene, profile: Profile, peer: str, p, n, spp: int, rng) -> np.ndarray:
     """Per-sample sums at point `p` with normal `n` for a named peer, shape (spp, 3)."""
     return {"pbrt-v3": pbrt_v3, "cycles-2.8": cycles_28, "appleseed": appleseed, "cycles-5.0": cycles_50,
-            "cycles-5.0-area": cycles_50_area}[peer](
+            "cycles-5.0-area": cycles_50_area, "cycles-5.0-area-cut": cycles_50_area_cut}[peer](
         scene, profile, np.asarray(p, dtype=np.float64), np.asarray(n, dtype=np.float64), spp, rng)
 
 
@@ -128,7 +128,7 @@ def cycles_kernel(lobe, r) -> tuple[np.ndarray, np.ndarray]:
     return value, value
 
 
-def cycles_28(scene, profile, p, n, spp, rng, q=None, kernel=None):
+def cycles_28(scene, profile, p, n, spp, rng, q=None, kernel=None, cut=False):
     """Cycles 2.8 subsurface_scatter_disk / subsurface_scatter_eval (kernel_subsurface.h).
 
     Frame make_orthonormals(Ng); axis 1/2, 1/4, 1/4; closure (our lobe) by its mean
@@ -153,7 +153,11 @@ def cycles_28(scene, profile, p, n, spp, rng, q=None, kernel=None):
     _, cos_a = _radii_and_cosines(frame, p, hits, normals)
     pick = PEER_AXIS_PMF * cos_a
     mis = pick[np.arange(spp), :, axis] / np.maximum(np.sum(pick**2, axis=-1), 1e-300)
-    density = (pdfs @ q)[:, None] / np.where(mis > 0, mis, np.inf)
+    if cut:  # a lobe's probe reaches x only when |x - P| < Rm_k (SPEC §3's p(x))
+        lobe_pdf = pdfs[:, None, :] * (d[..., None] < profile.rm)
+        density = (lobe_pdf @ q) / np.where(mis > 0, mis, np.inf)
+    else:
+        density = (pdfs @ q)[:, None] / np.where(mis > 0, mis, np.inf)
     per_hit = _ratio(numerator, density, valid)
     return select_hits(per_hit, valid, "reservoir-4", rng.random(valid.shape))
 
@@ -193,6 +197,13 @@ def area_kernel(lobe, r) -> tuple[np.ndarray, np.ndarray]:
 def cycles_50_area(scene, profile, p, n, spp, rng):
     """`cycles_50` with one step corrected: eval and pdf as area densities (docs/cycles.md)."""
     return cycles_28(scene, profile, p, n, spp, rng, q=cycles_channel_pmf(profile), kernel=area_kernel)
+
+
+def cycles_50_area_cut(scene, profile, p, n, spp, rng):
+    """`cycles_50_area` with the second step corrected: the pdf of a channel whose probe sphere cannot
+    hold x (``|x - P| >= Rm_k``) left out, as in SPEC §3's p(x). Unbiased: the axis weight
+    ``pick_a |a . n| / sum_b (pick_b |b . n|)^2`` depends on x alone, so it sums to 1 over the axes."""
+    return cycles_28(scene, profile, p, n, spp, rng, q=cycles_channel_pmf(profile), kernel=area_kernel, cut=True)
 
 
 # --- appleseed ---------------------------------------------------------------------------------

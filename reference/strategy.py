@@ -19,9 +19,10 @@ HIT_MODES = ("all", "uniform-one", "reservoir-4")
 UNIFORM_DISK = "uniform-disk"
 # Published implementations reproduced as named strategies (issue 8; reference/peers.py).
 PEERS = ("pbrt-v3", "cycles-2.8", "appleseed")
-# Cycles 5.0's disk sampling, for the profiles of its Subsurface Scattering node (cycles-burley) only,
-# as shipped and with its radial densities replaced by area densities (docs/cycles.md).
-NODE_PEERS = ("cycles-5.0", "cycles-5.0-area")
+# Cycles 5.0's disk sampling, for the profiles of its Subsurface Scattering node (cycles-burley) only:
+# as shipped, with its radial densities replaced by area densities, and with the channel pdf's
+# |x - P| < Rm cut besides (docs/cycles.md).
+NODE_PEERS = ("cycles-5.0", "cycles-5.0-area", "cycles-5.0-area-cut")
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,10 @@ N probes reach it (weight 1 / pi_N), and Cycles' weight K(d) / K(rho) with K(r) 
 its expectation (1/F) int_0^sqrt(Rm^2 - t^2) 2 pi d R(d) drho, d = sqrt(rho^2 + t^2), against the
 exact (1/F) int 2 pi rho R(d) drho: a ratio of 1.7000 for Radius 1 (Scale 1).
 
-Each check is a z test at |z| < 4 (two-sided false-positive rate 6e-5 per check, 8 checks: 5e-4;
+With coloured radii (Blender's default Radius 1/0.2/0.1) the area model is still biased (its channel
+pdf keeps the lobes whose probe sphere cannot hold the hit); `cycles-5.0-area-cut` is unbiased.
+
+Each check is a z test at |z| < 4 (two-sided false-positive rate 6e-5 per check, 12 checks: 8e-4;
 the estimates are normal at these sample counts, their samples bounded). Power: the shipped model is
 the area model with one step mutated, and the area check rejects it at z > 100; the ratio check
 rejects a model 1% off (z ~ 8 at 400 000 samples).
@@ -62,3 +65,16 @@ def test_the_closed_form_is_the_measured_ratio():
 def test_the_model_needs_a_cycles_profile(peer):
     with pytest.raises(InputError, match="skin"):
         ref.estimate_point(load_scene("slab"), parse_profile("skin"), Strategy.parse(peer), POINT, 16, 0)
+
+
+@pytest.mark.parametrize("impl", [ref, fast], ids=["reference", "embree"])
+def test_with_coloured_radii_only_the_cut_makes_it_unbiased(impl):
+    """At (0.5, 0, 0) on the slab, red (Rm 1.27) and green (Rm 0.255): cycles-5.0-area is off by more than
+    8 standard errors in R, cycles-5.0-area-cut within 4 in R and G."""
+    scene, profile = load_scene("slab"), parse_profile("cycles-burley:color=0.8,radius=1:0.2:0.1,scale=1")
+    point = (0.5, 0.0, 0.0)
+    exact = exact_value(scene, profile, point)
+    area = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0-area"), point, 200_000, 3)
+    cut = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0-area-cut"), point, 200_000, 3)
+    assert (exact[0] - area.value[0]) / area.stderr[0] > 8
+    assert np.all(np.abs(cut.value[:2] - exact[:2]) < 4 * cut.stderr[:2])

@@ -5,7 +5,8 @@
 For every scene and profile (Color 0.8 with a grey Radius 1 and Blender's default Radius 1/0.2/0.1,
 Scale 1) it renders 16 x 16 pixels with Cycles (impl_cycles: 16 independent renders, each its own
 seed) and with the fast path's `cycles-5.0` (Cycles' algorithm as read from its source) and
-`cycles-5.0-area` (the same with Burley's radial densities replaced by area densities), and prints
+`cycles-5.0-area` (the same with Burley's radial densities replaced by area densities) and
+`cycles-5.0-area-cut` (besides, a channel's pdf left out beyond its Rm), and prints
 per channel the exact image mean and each image mean over it, ± its standard error from the batch
 means (`metrics.bias.image_error`), and z of Cycles minus the model.
 """
@@ -26,7 +27,7 @@ from reference.strategy import Strategy
 
 SCENES = ("plane", "slab-thin", "slab", "slab-thick", "corner", "sphere")
 PROFILES = ("cycles-burley:color=0.8,radius=1,scale=1", "cycles-burley:color=0.8,radius=1:0.2:0.1,scale=1")
-MODELS = ("cycles-5.0", "cycles-5.0-area")
+MODELS = ("cycles-5.0", "cycles-5.0-area", "cycles-5.0-area-cut")
 
 
 def image_mean(result, exact, mask):
@@ -42,8 +43,8 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--scenes", default=",".join(SCENES))
     args = parser.parse_args(argv)
-    print("| scene | profile | ch | exact | Cycles / exact | cycles-5.0 / exact | cycles-5.0-area / exact | z (Cycles - model) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| scene | profile | ch | exact | Cycles / exact | cycles-5.0 / exact | cycles-5.0-area / exact | cycles-5.0-area-cut / exact | z (Cycles - model) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name in args.scenes.split(","):
         scene = load_scene(name).with_resolution((16, 16))
         for spec in PROFILES:
