@@ -41,7 +41,7 @@ from importlib import resources
 from pathlib import Path
 
 from reference.profile import parse_profile
-from reference.strategy import Strategy
+from reference.strategy import NODE_PEERS, Strategy
 from bssrdf_api.errors import InputError
 from bssrdf_api.registry import GROUND_TRUTH, implementation_names
 from suites.jobs import OWN_SAMPLER, Job
@@ -130,11 +130,13 @@ def parse_suite(data: dict, source: str = "<dict>", base: Path | None = None) ->
 
 
 def _not_applicable(f: "_Fields", job: Job) -> str | None:
-    """Why an implementation with its own sampler cannot render the job's profile (None: it can)."""
-    if job.impl not in OWN_SAMPLER:
+    """Why the job's implementation (Cycles) or strategy (our model of Cycles) cannot take its profile
+    (None: it can)."""
+    if job.impl not in OWN_SAMPLER and job.strategy not in NODE_PEERS:
         return None
     if getattr(parse_profile(f.located(job.profile)), "cycles", None) is None:
-        return f"{job.impl} × {job.profile}: not a Cycles Subsurface Scattering node (cycles-burley:...)"
+        who = job.impl if job.impl in OWN_SAMPLER else job.strategy
+        return f"{who} × {job.profile}: not a Cycles Subsurface Scattering node (cycles-burley:...)"
     return None
 
 

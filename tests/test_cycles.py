@@ -202,11 +202,13 @@ def test_a_suite_marks_what_cycles_cannot_render_not_applicable():
 
     suite = parse_suite({"name": "t", "groups": [{
         "scenes": ["plane"], "implementations": ["cycles", "embree"], "profiles": ["skin", GREY],
-        "strategies": ["mis-pbrt/mis/all", "mis-uniform/mis/all"], "spp": [32]}]})
+        "strategies": ["mis-pbrt/mis/all", "cycles-5.0"], "spp": [32]}]})
     cycles_jobs = [j for j in suite.jobs if j.impl == "cycles"]
     assert [(j.profile, j.strategy) for j in cycles_jobs] == [(GREY, "cycles-disk")]
-    assert len([j for j in suite.jobs if j.impl == "embree"]) == 4
-    assert suite.not_applicable == ("cycles × skin: not a Cycles Subsurface Scattering node (cycles-burley:...)",)
+    assert sorted((j.profile, j.strategy) for j in suite.jobs if j.impl == "embree") == [
+        (GREY, "cycles-5.0"), (GREY, "mis-pbrt/mis/all"), ("skin", "mis-pbrt/mis/all")]
+    assert suite.not_applicable == ("cycles × skin: not a Cycles Subsurface Scattering node (cycles-burley:...)",
+                                    "cycles-5.0 × skin: not a Cycles Subsurface Scattering node (cycles-burley:...)")
 
 
 @needs_cycles
