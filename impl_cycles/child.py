@@ -93,11 +93,11 @@ def build(bpy, job):
     c.diffuse_bounces = job["max_bounces"]
     c.glossy_bounces = c.transmission_bounces = c.volume_bounces = c.transparent_max_bounces = 0
     c.caustics_reflective = c.caustics_refractive = False
-    c.use_light_tree = job.get("light_tree", False)
+    c.use_light_tree = False
     c.min_light_bounces = c.min_transparent_bounces = 0
-    c.sampling_pattern = job.get("sampling_pattern", "TABULATED_SOBOL")
+    c.sampling_pattern = "TABULATED_SOBOL"  # scrambled per seed: the 16 renders are independent
     c.pixel_filter_type = "BLACKMAN_HARRIS"  # Blender forces a box filter to 1 px
-    c.filter_width = 0.01  # its support 0.02 px wide: every camera ray through its pixel's centre
+    c.filter_width = 0.01  # camera rays within 0.008 px of the pixel centre (docs/measured/cycles-filter.md)
     c.seed, c.use_animated_seed = 0, False
     scene.render.threads_mode = "FIXED"
     scene.render.threads = job["threads"]
