@@ -5,6 +5,7 @@ PY     := $(VENV)/bin/python
 BENCH  := $(VENV)/bin/bssrdf-bench
 STAMP  := $(VENV)/.installed
 STORE  ?= results/bssrdf.sqlite
+BPY    := 5.0.1
 
 .PHONY: run test bench nightly clean
 
@@ -14,7 +15,7 @@ $(STAMP): pyproject.toml .ci/system-deps
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[test]'
 	# bpy (Cycles) pins numpy < 2: installed apart, run in a child process (impl_cycles/install.py)
-	$(PY) -m pip install -q --target $(VENV)/bpy 'bpy==5.0.1; python_version == "3.11"'
+	[ -d $(VENV)/bpy/bpy-$(BPY).dist-info ] || $(PY) -m pip install -q --target $(VENV)/bpy 'bpy==$(BPY); python_version == "3.11"'
 	touch $@
 
 run: $(STAMP)
