@@ -18,6 +18,7 @@ from reference.profile import parse_profile
 from bssrdf_api.errors import InputError
 from bssrdf_api.files import output_file
 from bssrdf_api.scene import load_scene
+from suites.jobs import OWN_SAMPLER
 
 HELP = "render the scene's camera view with one implementation and strategy into an OpenEXR file"
 
@@ -32,8 +33,9 @@ def add_arguments(parser) -> None:
 
 
 def metadata(scene, profile, strategy, spp, seed, impl) -> dict:
-    """The header every rendered EXR carries."""
-    return {"scene": scene.name, "scene_digest": scene.digest, "profile": profile.spec, "strategy": strategy.name,
+    """The header every rendered EXR carries (an implementation with its own sampler names that)."""
+    return {"scene": scene.name, "scene_digest": scene.digest, "profile": profile.spec,
+            "strategy": OWN_SAMPLER.get(impl, strategy.name),
             "spp": spp, "seed": seed, "impl": impl, "version": version("bssrdf-bench")}
 
 
@@ -50,7 +52,7 @@ def run(args) -> int:
     meta = {**metadata(scene, profile, strategy, spp, args.seed, args.impl), **result.metadata()}
     write_exr(out, result.channels(), meta)
     seen = int(result.mask.sum())
-    print(f"{out}: {scene.name} {profile.name} {strategy.name} ({args.impl}, {spp} spp), "
+    print(f"{out}: {scene.name} {profile.name} {meta['strategy']} ({args.impl}, {spp} spp), "
           f"{seen} pixels seen, {result.seconds:.2f} s, {result.probe_rays} probe rays")
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
