@@ -95,7 +95,7 @@ def build(bpy, job):
     c.caustics_reflective = c.caustics_refractive = False
     c.use_light_tree = False
     c.min_light_bounces = c.min_transparent_bounces = 0
-    c.sampling_pattern = "TABULATED_SOBOL"  # scrambled per seed: the 16 renders are independent
+    c.sampling_pattern = job["sampling_pattern"]
     c.pixel_filter_type = "BLACKMAN_HARRIS"  # Blender forces a box filter to 1 px
     c.filter_width = 0.01  # camera rays within 0.008 px of the pixel centre (docs/measured/cycles-filter.md)
     c.seed, c.use_animated_seed = 0, False

@@ -47,8 +47,15 @@ def object_geometry(obj, rm_max: float, region_lo, region_hi) -> dict:
     raise TypeError(f"no Cycles geometry for {type(obj).__name__}")
 
 
+# Blender's default sampler: Owen-scrambled Sobol with blue-noise seeds. Its pixels' errors are
+# correlated within a render (the bias test uses the renders' image means, impl_cycles.render);
+# TABULATED_SOBOL keeps them independent but reads the grey plane 0.1% bright at 256 samples per
+# render (docs/cycles.md).
+SAMPLING_PATTERN = "BLUE_NOISE"
+
+
 def scene_job(scene: Scene, material: dict, rm_max: float, region_lo, region_hi, seeds, samples,
-              threads: int) -> dict:
+              threads: int, sampling_pattern: str = SAMPLING_PATTERN) -> dict:
     """The child's job (impl_cycles/child.py) for `scene` with `material`, one render per seed."""
     view, right, up = camera_frame(scene.camera)
     cam = scene.camera
@@ -63,4 +70,5 @@ def scene_job(scene: Scene, material: dict, rm_max: float, region_lo, region_hi,
                    "up": up.tolist(), "width": float(cam.width), "resolution": [int(r) for r in cam.resolution]},
         "seeds": [int(s) for s in seeds], "samples": [int(n) for n in samples], "threads": int(threads),
         "max_bounces": 0,  # the exit point's direct light only (subsurface is not a bounce)
+        "sampling_pattern": sampling_pattern,
     }

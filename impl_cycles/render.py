@@ -3,9 +3,11 @@
 Cycles runs its own algorithm (the BURLEY disk sampling of ``integrator/subsurface_disk.h``), so the
 strategy argument is not used. The image is `BATCHES` independent Cycles renders of the scene, each
 with its own seed and ``spp / BATCHES`` samples (`bssrdf_api.batches`: contiguous runs); their
-average is the mean, their spread the variance of the mean, the channel covariance and the third
-moment, and they are the batch means, so the bias test, the MDB and the skewness guard read a Cycles
-image as they read ours (docs/statistics.md). Cycles' pixel value is ``L_c(P) / pi`` (its exit
+average is the mean, their spread the variance of the mean and the third moment, and they are the
+batch means, so the bias test, the MDB and the skewness guard read a Cycles image as they read ours
+(docs/statistics.md). No per-pixel channel covariance is given: Cycles' blue-noise sampler
+correlates the pixels of one render, which the pooled per-pixel test assumes independent, so the
+bias test takes the channel covariance from the renders' image means (Hotelling's T^2, 15 dof). Cycles' pixel value is ``L_c(P) / pi`` (its exit
 point is a white diffuse BSDF): the image holds pi times it. Cycles keeps no per-sample values, so
 the image has no tail (its variance verdict is *unknown*).
 """
@@ -26,7 +28,7 @@ from bssrdf_api.results import PointEstimate, RenderResult
 from bssrdf_api.scene import parse_scene
 from bssrdf_api.rng import rng_for
 from impl_cycles.install import BPY_VERSION, install_command, unavailable
-from impl_cycles.job import scene_job
+from impl_cycles.job import SAMPLING_PATTERN, scene_job
 from impl_cycles.process import run_child
 from reference.render import primary_hits
 from reference.surface import surface_normal
@@ -58,16 +60,17 @@ def batch_seeds(seed: int, *key) -> list[int]:
     return [int(s) for s in rng_for(seed, *key, "cycles-seeds").integers(0, 2**31 - 1, BATCHES)]
 
 
-def _job(scene, material: dict, rm_max: float, seeds, counts, threads=None):
+def _job(scene, material: dict, rm_max: float, seeds, counts, threads=None, sampling_pattern=SAMPLING_PATTERN):
     """The child's job for `scene`, and the mask of the pixels that see the object."""
     points, _, mask = primary_hits(scene)
     seen = points[mask]
     lo, hi = (seen.min(axis=0), seen.max(axis=0)) if len(seen) else (np.zeros(3), np.zeros(3))
     threads = max(1, int(threads) if threads else (os.cpu_count() or 1))
-    return scene_job(scene, material, rm_max, lo, hi, seeds, counts, threads), mask
+    return scene_job(scene, material, rm_max, lo, hi, seeds, counts, threads, sampling_pattern), mask
 
 
-def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, threads=None, key=()) -> RenderResult:
+def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, threads=None, key=(),
+                    sampling_pattern=SAMPLING_PATTERN) -> RenderResult:
     """`BATCHES` Cycles renders of `scene` with `material` (impl_cycles.child), as one RenderResult."""
     start = time.perf_counter()
     if int(spp) != spp or spp < BATCHES:
@@ -77,7 +80,7 @@ def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, t
         raise InputError("--seed", f"must be an integer >= 0, got {seed!r}")
     require_cycles()
     counts = batch_counts(np.zeros(1, dtype=np.int64), int(spp))[0]
-    job, mask = _job(scene, material, rm_max, batch_seeds(seed, scene.digest, *key), counts, threads)
+    job, mask = _job(scene, material, rm_max, batch_seeds(seed, scene.digest, *key), counts, threads, sampling_pattern)
     threads = job["threads"]
     renders, seconds = run_child(job)
     x = math.pi * renders * mask[None, :, :, None]                       # (B, H, W, 3): L_c(P)
@@ -86,18 +89,18 @@ def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, t
     dev = x - mean
     b = len(counts)
     var = (dev**2).sum(axis=0) / (b * (b - 1))
-    cov = np.stack([(dev[..., i] * dev[..., j]).sum(axis=0) for i, j in ((0, 1), (0, 2), (1, 2))], axis=-1) / (b * (b - 1))
     m3 = (dev**3).sum(axis=0) / b**3
     extra = {"algorithm": ALGORITHM, "render_seconds": float(sum(seconds)), "renders": b, "threads": threads}
     return RenderResult(mean=mean, var=var, mask=mask, spp=int(spp), seconds=time.perf_counter() - start,
-                        probe_rays=0, extra=extra, cov=cov, m3=m3, batches=np.moveaxis(x, 0, 2))
+                        probe_rays=0, extra=extra, m3=m3, batches=np.moveaxis(x, 0, 2))
 
 
-def render(scene, profile, strategy, spp, seed, progress=False, threads=None) -> RenderResult:
+def render(scene, profile, strategy, spp, seed, progress=False, threads=None, sampling_pattern=SAMPLING_PATTERN) -> RenderResult:
     """Render the scene's camera view in Cycles with the node `profile` stands for (pixels unseen: 0,
     mask False); `strategy` is not used (Cycles has its own), `progress` neither."""
     material = node_material(profile)
-    return render_material(scene, material, profile.rm_max, spp, seed, threads, key=(profile.spec,))
+    return render_material(scene, material, profile.rm_max, spp, seed, threads, key=(profile.spec,),
+                           sampling_pattern=sampling_pattern)
 
 
 def point_scene(scene, point):

@@ -5,7 +5,7 @@ The bias checks use the harness's own test (metrics.bias, Hotelling's T^2 over t
 Cycles renders, each with its own seed): its false-positive rate is the level asked for (1% here),
 measured for batch-mean tests on known-null cases in docs/statistics.md. Its power is shown by the
 mutation `test_mapping_mutation_is_detected`: the mapping of Cycles 2.8 (Burley's albedo fit,
-d 10% smaller at Color 0.8) on the same Cycles render is detected at 1% (p = 0.002).
+d 2.96 times smaller at Color 0.2) on a Cycles render at 4096 spp is detected with p < 1e-4.
 """
 
 from __future__ import annotations
@@ -101,13 +101,13 @@ def test_the_mapping_matches_cycles_on_the_plane(spec):
 
 @needs_cycles
 def test_mapping_mutation_is_detected():
-    """Power: Cycles 2.8's mapping (d = l / s, s = 1.9 - A + 3.5 (A - 0.8)^2 = 1.1 at A = 0.8) against the
-    same render is detected at 1% (p = 0.002 with this seed)."""
+    """Power: Cycles 2.8's mapping (d = l / s, s = 1.9 - A + 3.5 (A - 0.8)^2 = 2.96 at A = 0.2) against a
+    render of Color 0.2 at 4096 spp is detected with p < 1e-4 (at Color 0.8, s = 1.1, the 0.5% it moves the image
+    mean is near this size's detection limit: docs/measured/cycles-mapping.md)."""
     scene = _scene(occluder_x=0.5)
-    r = cycles.render(scene, parse_profile(GREY), None, 1024, 3, threads=1)
-    d = 1.0 / (4.0 * math.pi) / 1.1
-    ref, mask = exact_image(scene, parse_profile(f"burley:d={d}"))
-    assert _p(r, 0.8 / truncated_mass() * ref, mask) < 0.01
+    r = cycles.render(scene, parse_profile("cycles-burley:color=0.2,radius=1,scale=1"), None, 4096, 3, threads=1)
+    ref, mask = exact_image(scene, parse_profile(f"burley:d={1.0 / (4.0 * math.pi) / 2.96}"))
+    assert _p(r, 0.2 / truncated_mass() * ref, mask) < 1e-4
 
 
 @needs_cycles

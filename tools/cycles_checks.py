@@ -11,7 +11,8 @@
 - filter: a Lambertian plane whose shadow edge sits eps pixels from column 8's centre; the lit
   fraction of that column is the share of its camera rays right of the edge;
 - plane: the grey plane (Radius 1), its image mean over the exact value at 64, 256 and 1024 samples
-  per render (16 renders each), four seeds.
+  per render (16 renders each), four seeds, with Blender's blue-noise sampler (the harness's) and
+  with tabulated Sobol.
 """
 
 from __future__ import annotations
@@ -68,14 +69,15 @@ def filter_offsets() -> None:
 def plane_per_render() -> None:
     scene, profile = plane(), parse_profile("cycles-burley:color=0.8,radius=1,scale=1")
     ref, mask = exact_image(scene, profile)
-    print("| samples per render | seed | image mean / exact - 1 | se |")
-    print("|---|---|---|---|")
-    for per_render in (64, 256, 1024):
-        for seed in (1, 2, 3, 4):
-            r = cycles.render(scene, profile, None, 16 * per_render, seed, threads=1)
-            err = image_error(r.mean, r.var, ref, mask, r.spp, batches=r.batches)
-            print(f"| {per_render} | {seed} | {err.d[0] / err.ref_level[0]:+.5f} | "
-                  f"{math.sqrt(err.cov[0, 0]) / err.ref_level[0]:.5f} |", flush=True)
+    print("| sampler | samples per render | seed | image mean / exact - 1 | se |")
+    print("|---|---|---|---|---|")
+    for pattern in ("BLUE_NOISE", "TABULATED_SOBOL"):
+        for per_render in (64, 256, 1024):
+            for seed in (1, 2, 3, 4):
+                r = cycles.render(scene, profile, None, 16 * per_render, seed, threads=1, sampling_pattern=pattern)
+                err = image_error(r.mean, r.var, ref, mask, r.spp, batches=r.batches)
+                print(f"| {pattern} | {per_render} | {seed} | {err.d[0] / err.ref_level[0]:+.5f} | "
+                      f"{math.sqrt(err.cov[0, 0]) / err.ref_level[0]:.5f} |", flush=True)
 
 
 if __name__ == "__main__":
