@@ -47,10 +47,10 @@ def object_geometry(obj, rm_max: float, region_lo, region_hi) -> dict:
     raise TypeError(f"no Cycles geometry for {type(obj).__name__}")
 
 
-# Blender's default sampler: Owen-scrambled Sobol with blue-noise seeds. Its pixels' errors are
-# correlated within a render (the bias test uses the renders' image means, impl_cycles.render);
-# TABULATED_SOBOL keeps them independent but reads the grey plane 0.1% bright at 256 samples per
-# render (docs/cycles.md).
+# Cycles' blue-noise sampler. Its pixels' errors are correlated within a render (the bias test uses
+# the renders' image means, impl_cycles.render); TABULATED_SOBOL, a factory-settings scene's value,
+# keeps them independent but reads the grey plane 0.1% bright at 256 samples per render
+# (docs/cycles.md).
 SAMPLING_PATTERN = "BLUE_NOISE"
 
 
