@@ -96,7 +96,7 @@ def build(bpy, job):
     c.use_light_tree = False
     c.min_light_bounces = c.min_transparent_bounces = 0
     c.sampling_pattern = job["sampling_pattern"]
-    c.pixel_filter_type = "BLACKMAN_HARRIS"  # Blender forces a box filter to 1 px
+    c.pixel_filter_type = "BLACKMAN_HARRIS"  # a box filter spreads the rays over the pixel at any width
     c.filter_width = 0.01  # camera rays within 0.008 px of the pixel centre (docs/measured/cycles-filter.md)
     c.seed, c.use_animated_seed = 0, False
     scene.render.threads_mode = "FIXED"
