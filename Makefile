@@ -5,6 +5,7 @@ PY     := $(VENV)/bin/python
 BENCH  := $(VENV)/bin/bssrdf-bench
 STAMP  := $(VENV)/.installed
 STORE  ?= results/bssrdf.sqlite
+BPY    := 5.0.1
 
 .PHONY: run test bench nightly clean
 
@@ -13,6 +14,8 @@ $(STAMP): pyproject.toml .ci/system-deps
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[test]'
+	# bpy (Cycles) pins numpy < 2: installed apart, run in a child process (impl_cycles/install.py)
+	[ -d $(VENV)/bpy/bpy-$(BPY).dist-info ] || $(PY) -m pip install -q --target $(VENV)/bpy 'bpy==$(BPY); python_version == "3.11"'
 	touch $@
 
 run: $(STAMP)

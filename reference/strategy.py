@@ -22,6 +22,10 @@ PEERS = ("pbrt-v3", "cycles-2.8", "appleseed")
 # The point-cloud method the talk replaced (Jensen and Buhler 2002): no probes, rendered by
 # implementation point-cloud alone (impl_pointcloud/, docs/point-clouds.md).
 POINT_CLOUD = "point-cloud"
+# Cycles 5.0's disk sampling, for the profiles of its Subsurface Scattering node (cycles-burley) only:
+# as shipped, with its radial densities replaced by area densities, and with the channel pdf's
+# |x - P| < Rm cut besides (docs/cycles.md).
+NODE_PEERS = ("cycles-5.0", "cycles-5.0-area", "cycles-5.0-area-cut")
 
 
 @dataclass(frozen=True)
@@ -44,8 +48,8 @@ class Strategy:
             raise InputError("--hits", f"must be one of {', '.join(HIT_MODES)}, got {self.hits!r}")
         if self.baseline and (self.axis, self.lobe, self.hits) != ("normal", "mis", "all"):
             raise InputError("--strategy", "uniform-disk fixes axis normal, lobe mis, hits all")
-        if self.peer is not None and self.peer not in PEERS:
-            raise InputError("--strategy", f"unknown peer {self.peer!r} (known: {', '.join(PEERS)})")
+        if self.peer is not None and self.peer not in PEERS + NODE_PEERS:
+            raise InputError("--strategy", f"unknown peer {self.peer!r} (known: {', '.join(PEERS + NODE_PEERS)})")
         if self.point_cloud and (self.baseline or self.peer is not None):
             raise InputError("--strategy", "point-cloud is neither the baseline nor a peer")
 
@@ -62,7 +66,7 @@ class Strategy:
         """Inverse of `name`: ``uniform-disk``, a peer name, or ``AXIS/LOBE/HITS``."""
         if name == UNIFORM_DISK:
             return cls.uniform_disk()
-        if name in PEERS:
+        if name in PEERS + NODE_PEERS:
             return cls.peer_strategy(name)
         if name == POINT_CLOUD:
             return cls("normal", "mis", "all", point_cloud=True)

@@ -51,13 +51,13 @@ from importlib import resources
 from pathlib import Path
 
 from reference.profile import parse_profile
-from reference.strategy import POINT_CLOUD, Strategy
+from reference.strategy import NODE_PEERS, POINT_CLOUD, Strategy
 from bssrdf_api.errors import InputError
 from bssrdf_api.registry import GROUND_TRUTH, implementation, implementation_names
-from suites.jobs import Job
+from suites.jobs import OWN_SAMPLER, Job
 from bssrdf_api.scene import BUILTIN_SCENES, load_scene
 
-BUILTIN_SUITES = ("smoke", "nightly", "stability", "perf", "claims", "calibration", "point-clouds")
+BUILTIN_SUITES = ("smoke", "nightly", "stability", "perf", "claims", "calibration", "point-clouds", "cycles")
 MAX_RESOLUTION = 8192
 
 _SUITE_KEYS = {"name", "description", "seeds", "resolution", "groups"}
@@ -74,6 +74,7 @@ class Suite:
     description: str
     source: str
     jobs: tuple[Job, ...]
+    not_applicable: tuple[str, ...] = ()  # "impl × profile: why", for cells no job can render
 
     @property
     def digest(self) -> str:
@@ -132,7 +133,21 @@ def parse_suite(data: dict, source: str = "<dict>", base: Path | None = None) ->
             raise f.error(f"groups[{i}]", "must be a table")
         for job in _expand_group(f, group, f"groups[{i}].", seeds, resolution):
             jobs.setdefault(job.key, job)
-    return Suite(name=name, description=description, source=source, jobs=tuple(jobs.values()))
+    cells = list(jobs.values())
+    return Suite(name=name, description=description, source=source,
+                 jobs=tuple(job for job in cells if _not_applicable(f, job) is None),
+                 not_applicable=tuple(dict.fromkeys(r for job in cells if (r := _not_applicable(f, job)))))
+
+
+def _not_applicable(f: "_Fields", job: Job) -> str | None:
+    """Why the job's implementation (Cycles) or strategy (our model of Cycles) cannot take its profile
+    (None: it can)."""
+    if job.impl not in OWN_SAMPLER and job.strategy not in NODE_PEERS:
+        return None
+    if getattr(parse_profile(f.located(job.profile)), "cycles", None) is None:
+        who = job.impl if job.impl in OWN_SAMPLER else job.strategy
+        return f"{who} × {job.profile}: not a Cycles Subsurface Scattering node (cycles-burley:...)"
+    return None
 
 
 def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job]:
@@ -187,11 +202,10 @@ def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job
                 raise f.error(f"{at}strategies[{j}]", f"{st!r} does not run on implementation {impl!r}")
     grid = _param_grid(f, g, at, impls)
     compare = f.choice(g, "compare", at, ("exact", "none"), "exact")
-    return [Job(impl=impl, scene=s, resolution=resolution, profile=p, strategy=st, spp=n, seed=seed,
-                compare=compare, impl_params=params, scene_src=f.located(s), profile_src=f.located(p))
+    return [Job(impl=impl, scene=s, resolution=resolution, profile=p, strategy=OWN_SAMPLER.get(impl, st), spp=n,
+                seed=seed, compare=compare, impl_params=params, scene_src=f.located(s), profile_src=f.located(p))
             for s in scenes for p in profiles for impl in impls for st in strategies for params in grid
             for n in spp for seed in seeds]
-
 
 
 def _loaded(impl: str, at: str):

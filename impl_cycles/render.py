@@ -1,0 +1,135 @@
+"""The `cycles` implementation's entry point: an image rendered by Blender Cycles itself.
+
+Cycles runs its own algorithm (the BURLEY disk sampling of ``integrator/subsurface_disk.h``), so the
+strategy argument is not used. The image is `BATCHES` independent Cycles renders of the scene, each
+with its own seed and ``spp / BATCHES`` samples (`bssrdf_api.batches`: contiguous runs); their
+average is the mean, their spread the variance of the mean and the third moment, and they are the
+batch means, so the bias test, the MDB and the skewness guard read a Cycles image as they read ours
+(docs/statistics.md). No per-pixel channel covariance is given: Cycles' blue-noise sampler
+correlates the pixels of one render, which the pooled per-pixel test assumes independent, so the
+bias test takes the channel covariance from the renders' image means (Hotelling's T^2, 15 dof). Cycles' pixel value is ``L_c(P) / pi`` (its exit
+point is a white diffuse BSDF): the image holds pi times it. Cycles keeps no per-sample values, so
+the image has no tail (its variance verdict is *unknown*).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+from bssrdf_api.batches import BATCHES, batch_counts
+from bssrdf_api.errors import InputError
+from bssrdf_api.files import atomic_write
+from bssrdf_api.results import PointEstimate, RenderResult
+from bssrdf_api.scene import parse_scene
+from bssrdf_api.rng import rng_for
+from impl_cycles.install import BPY_VERSION, install_command, unavailable
+from impl_cycles.job import SAMPLING_PATTERN, scene_job
+from impl_cycles.process import run_child
+from reference.render import primary_hits
+from reference.surface import surface_normal
+
+POINT_CAMERA_OFFSET = 1e-2  # mm: the camera of `estimate_point` sits this far out along N
+POINT_PIXELS = 5  # Blender renders at least 4 x 4 pixels: an odd count puts the middle one's centre on P
+
+ALGORITHM = f"Cycles (bpy {BPY_VERSION}) Subsurface Scattering, method BURLEY"
+
+
+def require_cycles() -> None:
+    """InputError (exit 2) naming why Cycles cannot run here and how to install it."""
+    reason = unavailable()
+    if reason is not None:
+        raise InputError("--impl cycles", f"{reason}; install: {install_command()}")
+
+
+def node_material(profile) -> dict:
+    """The profile as the node's inputs; a profile the node cannot express is an InputError naming it."""
+    node = getattr(profile, "cycles", None)
+    if node is None:
+        raise InputError("--profile", f"{profile.name!r} is not what Cycles' Subsurface Scattering node renders "
+                                      "(one Burley lobe per channel): give cycles-burley:color=R:G:B,radius=R:G:B,scale=S")
+    return {"kind": "burley", "color": list(node.color), "radius": list(node.radius), "scale": node.scale}
+
+
+def batch_seeds(seed: int, *key) -> list[int]:
+    """One Cycles seed per batch, drawn from the job's stream (`bssrdf_api.rng`)."""
+    return [int(s) for s in rng_for(seed, *key, "cycles-seeds").integers(0, 2**31 - 1, BATCHES)]
+
+
+def _job(scene, material: dict, rm_max: float, seeds, counts, threads=None, sampling_pattern=SAMPLING_PATTERN):
+    """The child's job for `scene`, and the mask of the pixels that see the object."""
+    points, _, mask = primary_hits(scene)
+    seen = points[mask]
+    lo, hi = (seen.min(axis=0), seen.max(axis=0)) if len(seen) else (np.zeros(3), np.zeros(3))
+    threads = max(1, int(threads) if threads else (os.cpu_count() or 1))
+    return scene_job(scene, material, rm_max, lo, hi, seeds, counts, threads, sampling_pattern), mask
+
+
+def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, threads=None, key=(),
+                    sampling_pattern=SAMPLING_PATTERN) -> RenderResult:
+    """`BATCHES` Cycles renders of `scene` with `material` (impl_cycles.child), as one RenderResult."""
+    start = time.perf_counter()
+    if int(spp) != spp or spp < BATCHES:
+        raise InputError("--spp", f"cycles renders {BATCHES} independent images (one per batch): needs an integer "
+                                  f">= {BATCHES}, got {spp!r}")
+    if int(seed) != seed or seed < 0:
+        raise InputError("--seed", f"must be an integer >= 0, got {seed!r}")
+    require_cycles()
+    counts = batch_counts(np.zeros(1, dtype=np.int64), int(spp))[0]
+    job, mask = _job(scene, material, rm_max, batch_seeds(seed, scene.digest, *key), counts, threads, sampling_pattern)
+    threads = job["threads"]
+    renders, seconds = run_child(job)
+    x = math.pi * renders * mask[None, :, :, None]                       # (B, H, W, 3): L_c(P)
+    w = (counts / counts.sum())[:, None, None, None]
+    mean = (w * x).sum(axis=0)
+    dev = x - mean
+    b = len(counts)
+    var = (dev**2).sum(axis=0) / (b * (b - 1))
+    m3 = (dev**3).sum(axis=0) / b**3
+    extra = {"algorithm": ALGORITHM, "render_seconds": float(sum(seconds)), "renders": b, "threads": threads}
+    return RenderResult(mean=mean, var=var, mask=mask, spp=int(spp), seconds=time.perf_counter() - start,
+                        probe_rays=0, extra=extra, m3=m3, batches=np.moveaxis(x, 0, 2))
+
+
+def render(scene, profile, strategy, spp, seed, progress=False, threads=None, sampling_pattern=SAMPLING_PATTERN) -> RenderResult:
+    """Render the scene's camera view in Cycles with the node `profile` stands for (pixels unseen: 0,
+    mask False); `strategy` is not used (Cycles has its own), `progress` neither."""
+    material = node_material(profile)
+    return render_material(scene, material, profile.rm_max, spp, seed, threads, key=(profile.spec,),
+                           sampling_pattern=sampling_pattern)
+
+
+def point_scene(scene, point):
+    """`scene` seen by a small orthographic camera (`POINT_PIXELS`, 1 um pixels) looking at `point` along -N
+    from just outside, its middle pixel's ray through `point`."""
+    p = np.asarray(point, dtype=np.float64)
+    n = surface_normal(scene.object, p)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    data = json.loads(json.dumps(scene.canonical))
+    data["camera"] = {"type": "orthographic", "origin": (p + POINT_CAMERA_OFFSET * n).tolist(), "target": p.tolist(),
+                      "up": np.cross(n, helper).tolist(), "width": 1e-3 * POINT_PIXELS,
+                      "resolution": [POINT_PIXELS, POINT_PIXELS]}
+    return parse_scene(data, source=scene.source)
+
+
+def estimate_point(scene, profile, strategy, point, spp, seed) -> PointEstimate:
+    """L_c(P) at `point` from Cycles: the middle pixel of `point_scene`, its error from the 16 renders."""
+    r = render(point_scene(scene, point), profile, strategy, spp, seed, threads=None)
+    i = POINT_PIXELS // 2
+    if not r.mask[i, i]:
+        raise InputError("--at", f"the camera ray towards {np.asarray(point).tolist()} does not reach it")
+    return PointEstimate(value=r.mean[i, i], stderr=np.sqrt(r.var[i, i]), samples=r.spp, seconds=r.seconds,
+                         probe_rays=0, warnings=r.warnings)
+
+
+def export_blend(scene, profile, path, spp: int) -> None:
+    """`scene` with the node `profile` stands for, as a .blend file that renders it at `spp` samples
+    (Cycles' pixel value is L_c(P) / pi)."""
+    require_cycles()
+    job, _ = _job(scene, node_material(profile), profile.rm_max, [0], [int(spp)])
+    atomic_write(path, lambda tmp: run_child(dict(job, seeds=[], samples=[]), blend=str(tmp),
+                                             export_samples=int(spp)))
