@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml .ci/system-deps
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[test]'
 	# bpy (Cycles) pins numpy < 2: installed apart, run in a child process (impl_cycles/install.py)
-	[ -d $(VENV)/bpy/bpy-$(BPY).dist-info ] || $(PY) -m pip install -q --target $(VENV)/bpy 'bpy==$(BPY); python_version == "3.11"'
+	[ -d $(VENV)/bpy/bpy-$(BPY).dist-info ] || $(PY) -m pip install -q --no-warn-conflicts --target $(VENV)/bpy 'bpy==$(BPY); python_version == "3.11"'
 	touch $@
 
 run: $(STAMP)
