@@ -7,7 +7,7 @@ Two entry-point groups (docs/plugins.md):
       render(scene, profile, strategy, spp, seed, progress=False, threads=None) -> RenderResult
       estimate_point(scene, profile, strategy, point, spp, seed) -> PointEstimate   (optional)
 
-  The built-ins ``reference``, ``embree`` and ``point-cloud`` are registered by this
+  The built-ins ``reference``, ``embree``, ``point-cloud`` and ``cycles`` are registered by this
   project's own ``pyproject.toml`` the same way.
 - ``bssrdf_bench.strategies``: a strategy hook (``sample_probes``, ``weigh``,
   optionally ``select``) that the fast path hosts (``STRATEGY_HOST``): the
@@ -30,7 +30,7 @@ IMPLEMENTATIONS_GROUP = "bssrdf_bench.implementations"
 STRATEGIES_GROUP = "bssrdf_bench.strategies"
 STRATEGY_HOST = "impl_numpy.plugin_strategy"  # imported by name: this layer imports nothing of ours
 GROUND_TRUTH = ("mitsuba",)
-BUILTINS = ("reference", "embree", "point-cloud")
+BUILTINS = ("reference", "embree", "point-cloud", "cycles")
 
 
 @functools.cache

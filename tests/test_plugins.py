@@ -123,7 +123,7 @@ def test_unknown_name_lists_the_available_ones(tmp_path):
     done = bench(env, "render", "--scene", "plane", "--impl", "nope", "--out", tmp_path / "x.exr")
     assert done.returncode == 2
     assert done.stderr.strip() == ("bssrdf-bench render: error: --impl: must be one of reference, embree, "
-                                   "point-cloud, example-disk, example-nocut, got 'nope'")
+                                   "point-cloud, cycles, example-disk, example-nocut, got 'nope'")
     assert not (tmp_path / "x.exr").exists()
     (tmp_path / "suite.toml").write_text(SUITE.replace('"embree", ', '"nope", '))
     done = bench(env, "run", tmp_path / "suite.toml", "--store", tmp_path / "s.sqlite")
