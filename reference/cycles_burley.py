@@ -32,6 +32,8 @@ from reference.lobes import BURLEY_RM_FACTOR, BurleyLobe
 
 BSSRDF_MIN_RADIUS = 1e-8  # kernel/types.h: below, Cycles renders the channel as a diffuse BSDF
 RADIUS_TO_D = 0.25 / math.pi  # closure/bssrdf.h bssrdf_setup_radius
+# The Subsurface Scattering node's defaults, read from bpy 5.0.1 (ShaderNodeSubsurfaceScattering's inputs)
+NODE_DEFAULTS = {"color": "0.8", "radius": "1:0.2:0.1", "scale": "0.05"}
 
 
 def truncated_mass() -> float:
@@ -62,16 +64,16 @@ class CyclesNode:
 
 
 def parse_cycles_node(text: str, args: str) -> CyclesNode:
-    """``color=R:G:B,radius=R:G:B,scale=S`` (a single number for a grey colour or radius)."""
-    fields = {}
-    for part in args.split(","):
+    """``color=R:G:B,radius=R:G:B,scale=S`` (a single number for a grey colour or radius); an input left
+    out takes the node's default (`NODE_DEFAULTS`), as an untouched socket does in Blender."""
+    fields = dict(NODE_DEFAULTS)
+    given = set()
+    for part in args.split(",") if args else ():
         key, eq, value = part.partition("=")
-        if not eq or key not in ("color", "radius", "scale") or key in fields:
+        if not eq or key not in NODE_DEFAULTS or key in given:
             raise InputError("--profile", f"{text!r}: expected cycles-burley:color=R:G:B,radius=R:G:B,scale=S")
         fields[key] = value
-    if len(fields) != 3:
-        missing = sorted({"color", "radius", "scale"} - set(fields))
-        raise InputError("--profile", f"{text!r}: missing {', '.join(missing)} (cycles-burley:color=R:G:B,radius=R:G:B,scale=S)")
+        given.add(key)
     color = _rgb(fields["color"], f"--profile {text}: color", minimum=0.0)
     radius = _rgb(fields["radius"], f"--profile {text}: radius", minimum=0.0)
     scale = _rgb(fields["scale"], f"--profile {text}: scale", minimum=0.0, channels=1)[0]
