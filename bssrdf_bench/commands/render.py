@@ -72,10 +72,10 @@ def run(args) -> int:
         impl.check_params(params)
     result = render_checked(args.impl, impl, scene, profile, strategy, spp, args.seed,
                             threads=args.threads, progress=True, params=params)
-    meta = {**metadata(scene, profile, strategy, spp, args.seed, args.impl), **result.metadata()}
+    meta = {**metadata(scene, profile, strategy, result.spp, args.seed, args.impl), **result.metadata()}
     write_exr(out, result.channels(), meta)
     seen = int(result.mask.sum())
-    print(f"{out}: {scene.name} {profile.name} {meta['strategy']} ({args.impl}, {spp} spp), "
+    print(f"{out}: {scene.name} {profile.name} {meta['strategy']} ({args.impl}, {result.spp} spp), "
           f"{seen} pixels seen, {result.seconds:.2f} s, {result.probe_rays} probe rays")
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
