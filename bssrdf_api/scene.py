@@ -19,8 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from bssrdf_api.errors import InputError
+from bssrdf_api.mesh import UNITS, MeshError, MeshObject, mesh_from_file, mesh_from_generator
 
 BUILTIN_SCENES = ("plane", "sphere", "corner", "slab", "slab-thin", "slab-thick")
+BUILTIN_MESH_SCENES = ("fin", "crease", "bumpy", "bumpy-1m")  # meshes made in code (bssrdf_api/meshes/)
+ANALYTIC_SHAPES = ("sphere", "box", "halfspace")
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,7 +86,7 @@ class OrthographicCamera:
 @dataclass(frozen=True, eq=False)
 class Scene:
     name: str
-    object: Sphere | Box | HalfSpace
+    object: Sphere | Box | HalfSpace | MeshObject
     lights: tuple[DirectionalLight, ...]
     occluders: tuple[Rectangle, ...]
     camera: OrthographicCamera
@@ -92,8 +95,13 @@ class Scene:
 
     @property
     def digest(self) -> str:
-        """SHA-256 of the parsed scene: identical for identical content."""
-        text = json.dumps(self.canonical, sort_keys=True, separators=(",", ":"))
+        """SHA-256 of the parsed scene: identical for identical content (a mesh's vertices and faces,
+        not the path of its file)."""
+        data = self.canonical
+        if isinstance(self.object, MeshObject):
+            data = dict(data, object={k: v for k, v in data["object"].items() if k != "path"},
+                        mesh=self.object.digest)
+        text = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
     def translated(self, offset) -> "Scene":
@@ -104,6 +112,8 @@ class Scene:
         for key in ("center", "min", "max"):
             if key in obj:
                 obj[key] = [a + b for a, b in zip(obj[key], off)]
+        if obj["shape"] == "mesh":
+            obj["translation"] = [a + b for a, b in zip(obj.get("translation", [0.0] * 3), off)]
         for occ in data.get("occluders", []):
             occ["corners"] = [[a + b for a, b in zip(c, off)] for c in occ["corners"]]
         cam = data["camera"]
@@ -132,11 +142,11 @@ def load_scene(name_or_path: str | Path) -> Scene:
 
 
 def _read_scene_text(name: str) -> tuple[str, str]:
-    if name in BUILTIN_SCENES:
+    if name in BUILTIN_SCENES + BUILTIN_MESH_SCENES:
         return resources.files("bssrdf_api").joinpath(f"scenes/{name}.toml").read_text(), name
     path = Path(name)
     if not path.is_file():
-        known = ", ".join(BUILTIN_SCENES)
+        known = ", ".join(BUILTIN_SCENES + BUILTIN_MESH_SCENES)
         raise InputError("--scene", f"{name!r} is neither a built-in scene ({known}) nor a file")
     try:
         return path.read_text(), str(path)
@@ -150,6 +160,8 @@ def parse_scene(data: dict, source: str = "<dict>") -> Scene:
     p.only(data, "", {"name", "object", "lights", "occluders", "camera"})
     name = p.string(data, "name")
     obj = _parse_object(p, p.table(data, "object"))
+    if isinstance(obj, MeshObject):  # the file's path as found: the scene can be parsed again from anywhere
+        data = dict(data, object=dict(data["object"], **({"path": obj.source} if "path" in data["object"] else {})))
     lights_data = data.get("lights", [])
     if not isinstance(lights_data, list) or not lights_data:
         raise p.error("lights", "needs at least one [[lights]] table")
@@ -172,7 +184,7 @@ def _canonical(value, key: str = ""):
         return {k: _canonical(v, k) for k, v in value.items()}
     if isinstance(value, list):
         return [_canonical(v, key) for v in value]
-    if isinstance(value, int) and not isinstance(value, bool) and key != "resolution":
+    if isinstance(value, int) and not isinstance(value, bool) and key not in ("resolution", "triangles"):
         return float(value)
     return value
 
@@ -195,7 +207,43 @@ def _parse_object(p: "_Fields", t: dict):
         p.only(t, "object", {"shape", "center"})
         center = p.vector(t, "center", "object.center") if "center" in t else np.zeros(3)
         return HalfSpace(center)
-    raise p.error("object.shape", f"must be 'sphere', 'box' or 'halfspace', got {shape!r}")
+    if shape == "mesh":
+        return _parse_mesh(p, t)
+    raise p.error("object.shape", f"must be 'sphere', 'box', 'halfspace' or 'mesh', got {shape!r}")
+
+
+def _parse_mesh(p: "_Fields", t: dict) -> MeshObject:
+    """A mesh object (`bssrdf_api.mesh`): a file or a generator, its units and placement, checked."""
+    p.only(t, "object", {"shape", "path", "generator", "triangles", "units", "scale", "rotation", "translation"})
+    if ("path" in t) == ("generator" in t):
+        raise p.error("object.path", "give exactly one of path (a mesh file) and generator (a built-in mesh)")
+    units = t.get("units", "mm")
+    if units not in UNITS:
+        raise p.error("object.units", f"must be one of {', '.join(UNITS)}, got {units!r}")
+    if isinstance(t.get("scale"), list):
+        scale = p.vector(t, "scale", "object.scale")
+    else:
+        scale = np.full(3, p.number(t, "scale", "object.scale") if "scale" in t else 1.0)
+    if np.any(scale <= 0):
+        raise p.error("object.scale", f"must be > 0 (a mirror would turn the mesh inside out), got {t['scale']!r}")
+    rotation = p.vector(t, "rotation", "object.rotation") if "rotation" in t else np.zeros(3)
+    translation = p.vector(t, "translation", "object.translation") if "translation" in t else np.zeros(3)
+    place = tuple(scale * UNITS[units]), tuple(rotation), tuple(translation)
+    if "generator" in t:
+        name, field = p.string(t, "generator", "object.generator"), "object.generator"
+        triangles = t.get("triangles")
+        if triangles is not None and (isinstance(triangles, bool) or not isinstance(triangles, int)):
+            raise p.error("object.triangles", f"must be an integer, got {triangles!r}")
+        load = lambda: mesh_from_generator(name, triangles, *place)  # noqa: E731
+    else:
+        if "triangles" in t:
+            raise p.error("object.triangles", "applies only to a generator")
+        path, field = p.path(t, "path", "object.path"), "object.path"
+        load = lambda: mesh_from_file(str(path), (path.stat().st_size, path.stat().st_mtime_ns), *place)  # noqa: E731
+    try:
+        return load()
+    except MeshError as exc:
+        raise p.error(field, f"{t.get('path') or t.get('generator')}: {exc}") from None
 
 
 def _parse_light(p: "_Fields", t: dict, where: str) -> DirectionalLight:
@@ -289,6 +337,15 @@ class _Fields:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise self.error(name, f"must be a finite number, got {v!r}")
         return float(v)
+
+    def path(self, t: dict, key: str, name: str) -> Path:
+        """A file named relative to the scene file's folder (or as given when absolute)."""
+        path = Path(self.string(t, key, name))
+        if not path.is_absolute() and Path(self.source).is_file():
+            path = Path(self.source).resolve().parent / path
+        if not path.is_file():
+            raise self.error(name, f"no such file: {path}")
+        return path.resolve()
 
     def vector(self, t: dict, key: str, name: str) -> np.ndarray:
         if key not in t:
