@@ -45,6 +45,9 @@ class MeshObject:
     digest: str  # SHA-256 of the placed vertices and the faces: the scene's digest covers it
     source: str  # the file or the generator it came from
 
+    def __repr__(self) -> str:
+        return f"MeshObject({self.source}, {len(self.faces)} faces, digest {self.digest[:12]})"
+
     @property
     def size(self) -> float:
         return float(np.max(self.vertices.max(axis=0) - self.vertices.min(axis=0)))

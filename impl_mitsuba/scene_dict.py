@@ -1,7 +1,8 @@
 """A SPEC §5 scene, filled with a medium, as a Mitsuba 3 scene dictionary.
 
 - the object (analytic sphere; box as the watertight mesh of
-  `impl_mitsuba.box_mesh`; half-space as such a box, see `impl_mitsuba.halfspace`) holds a ``homogeneous`` medium behind a ``null``
+  `impl_mitsuba.box_mesh`; half-space as such a box, see `impl_mitsuba.halfspace`; a mesh object
+  as its triangles with a grown copy of each, `impl_mitsuba.edge_safe_mesh`) holds a ``homogeneous`` medium behind a ``null``
   (index-matched) or ``dielectric`` boundary;
 - each directional light is a ``directional`` emitter (Mitsuba's ``direction``
   is the direction light travels: minus ours, which points towards the light);
@@ -20,7 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from impl_mitsuba.box_mesh import box_mesh, quad_mesh
+from impl_mitsuba.box_mesh import box_mesh, mesh, quad_mesh
+from impl_mitsuba.edge_safe_mesh import edge_safe_arrays
+from bssrdf_api.mesh import MeshObject
 from impl_mitsuba.halfspace import halfspace_box
 from bssrdf_api.errors import InputError
 from bssrdf_api.scene import Box, Sphere
@@ -76,6 +79,9 @@ def object_dict(scene, medium, margin_scale: float = 1.0):
     if isinstance(obj, Sphere):
         return {"type": "sphere", "center": obj.center.tolist(), "radius": float(obj.radius),
                 "bsdf": boundary_dict(medium), "interior": medium_dict(medium)}
+    if isinstance(obj, MeshObject):
+        return mesh(*edge_safe_arrays(obj.vertices, obj.faces),
+                    {"bsdf": boundary_dict(medium), "interior": medium_dict(medium)}, "object")
     # a Box, or the HalfSpace's stand-in box: the watertight mesh of `impl_mitsuba.box_mesh`
     lo, hi = (obj.min, obj.max) if isinstance(obj, Box) else halfspace_box(scene, medium, margin_scale)[:2]
     return box_mesh(lo, hi, boundary_dict(medium), medium_dict(medium), name="object")

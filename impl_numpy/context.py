@@ -3,8 +3,8 @@
 - ``object``: the translucent object alone (probe rays: occluders are not surface);
 - ``shadow``: object and occluders (shadow rays; SPEC §1: V is 0 when an occluder
   or the object blocks the light), or None when nothing can block a light: no
-  occluder and a convex object (a sphere, a box, a half-space, and their meshes),
-  which a ray leaving its lit side (n . w > 0, the only side `irradiance` casts
+  occluder and a convex object (a sphere, a box, a half-space, and their meshes; never a mesh
+  object, which may shadow itself), which a ray leaving its lit side (n . w > 0, the only side `irradiance` casts
   from) never meets again. Occluders keep the object in the scene: Embree's
   float32 answer for a ray within an ulp of an occluder's edge depends on the
   scene around it, and the images stay as they were. With a convex object the
@@ -12,7 +12,7 @@
   edges (`impl_numpy.irradiance`);
 - ``occluders``: occluders alone (is a primary hit hidden behind one?), or None.
 
-All share the local origin (the object's centre, or for the half-space the
+All share the local origin (the object's centre (a mesh object's: its bounding box's), or for the half-space the
 centre of the shading points on its plane). The Embree scenes are remembered
 by mesh (`impl_numpy.tessellation` returns the same mesh for the same shape):
 profiles that share a tessellation share them.
@@ -28,6 +28,7 @@ import numpy as np
 from impl_numpy.embree_scene import RayScene, build_ray_scene, to_local
 from impl_numpy.tessellation import Mesh, object_mesh, rectangle_mesh
 from reference.lobes import BurleyLobe
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.scene import Box, HalfSpace, Sphere
 
 CACHE_SIZE = 4
@@ -74,6 +75,8 @@ def local_origin(obj, region_lo, region_hi) -> np.ndarray:
         return obj.center.copy()
     if isinstance(obj, Box):
         return 0.5 * (obj.min + obj.max)
+    if isinstance(obj, MeshObject):
+        return obj.center
     centre = 0.5 * (region_lo + region_hi)
     return np.array([centre[0], centre[1], obj.center[2]])
 

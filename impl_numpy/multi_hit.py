@@ -24,7 +24,7 @@ times between two points outside it (odd between inside and outside), so a
 segment whose count has the wrong parity is cast again, moved sideways by a
 few offsets (a measure-zero change of the sample).
 
-Every closed mesh here bounds a convex solid (a sphere's geodesic mesh, a
+The closed meshes of the analytic shapes bound a convex solid (a sphere's geodesic mesh, a
 box), which a line crosses at most twice: once between an end inside and an
 end outside, never between two ends inside, zero or two times between two
 ends outside. Where both ends are certainly on their side (`CERTAIN_OFFSETS`
@@ -38,6 +38,14 @@ The rule also vouches for parity: a segment that ends with an even count of
 its crossings left (none, or both of an outside pair) has the right parity,
 so only those done with an odd count left, or with the rule off, go to the
 parity check.
+
+A mesh object (`bssrdf_api.mesh.MeshObject`) need not be convex (a fold is crossed again and
+again): the convexity rule is off for it (`Mesh.convex`), every segment is cast until it misses,
+and with no cheap inside test for its ends the parity check becomes an orientation check: along any
+line the crossings of a closed, outward-oriented surface alternate, entering and leaving, so two
+crossings in a row the same way round mean one was missed between them (or found twice), and the
+segment is cast again, moved sideways. (A crossing missed before the first or after the last one
+leaves the alternation intact and is not caught: a measure-zero event, as a slip is.)
 
 Between two Embree calls the crossings are recorded and the live rays moved
 on by one compiled loop (numba, `_advance`); the parity check is another.
@@ -130,10 +138,27 @@ def _wrong_parity(mesh, origins, directions, lengths, ray, suspects) -> np.ndarr
     return _parity_kernel(origins, directions, lengths, ray, suspects, *_solid(mesh))
 
 
+def _not_alternating(hits, directions, suspects) -> np.ndarray:
+    """The suspects (sorted segment indices) with two crossings in a row the same way round (entering
+    twice or leaving twice), impossible on a closed outward mesh: the parity check of a mesh object."""
+    entering = np.einsum("ij,ij->i", hits.normals, directions[hits.ray]) < 0
+    twice = (hits.ray[1:] == hits.ray[:-1]) & (entering[1:] == entering[:-1])
+    bad = np.unique(hits.ray[1:][twice])
+    return bad[np.isin(bad, suspects, assume_unique=True)]
+
+
+def _suspects_at_fault(mesh, origins, directions, lengths, hits, suspects) -> np.ndarray:
+    """The suspects whose crossings cannot be right: the wrong parity for their ends (a convex solid),
+    or crossings that do not alternate (a mesh object)."""
+    if mesh.convex:
+        return _wrong_parity(mesh, origins, directions, lengths, hits.ray, suspects)
+    return _not_alternating(hits, directions, suspects)
+
+
 def _convex_solid(scene: RayScene):
     """`_solid` of the scene's closed mesh with the convexity rule's gap (module docstring); kind -1: no
-    closed mesh, every segment cast until it misses."""
-    if scene.closed is None:
+    closed convex mesh, every segment cast until it misses."""
+    if scene.closed is None or not scene.closed.convex:
         return -1, np.zeros(3), np.zeros(3), 0.0
     kind, a, b, sure_gap = _solid(scene.closed)
     return kind, a, b, max(sure_gap, CERTAIN_OFFSETS * scene.offset)
@@ -186,7 +211,7 @@ def probe_hits(scene: RayScene, origins: np.ndarray, directions: np.ndarray, len
         return hits
     rng = None
     for _ in range(PARITY_RETRIES):
-        bad = _wrong_parity(scene.closed, origins, directions, lengths, hits.ray, suspects)
+        bad = _suspects_at_fault(scene.closed, origins, directions, lengths, hits, suspects)
         if bad.size == 0:
             break
         rng = rng or np.random.default_rng(len(origins))  # deterministic nudges (made only when needed)

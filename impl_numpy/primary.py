@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from bssrdf_api.mesh import MeshObject
 from impl_numpy.context import cached_context
+from impl_numpy.mesh_primary import mesh_primary_hits
 from impl_numpy.embree_scene import occluded, to_local
 from bssrdf_api.camera import orthographic_rays
 from reference.render import primary_hits
@@ -21,10 +23,15 @@ from reference.render import primary_hits
 
 def shading_points(scene, profile):
     """Points (H, W, 3), normals (H, W, 3), mask (H, W), and the Embree context for them."""
-    points, normals, mask = primary_hits(scene)
+    if isinstance(scene.object, MeshObject):  # its mesh does not depend on the shading points
+        ctx = cached_context(scene, profile, np.zeros(3), np.zeros(3))
+        points, normals, mask = mesh_primary_hits(scene, ctx.object, ctx.mesh)
+    else:
+        points, normals, mask = primary_hits(scene)
     seen = points[mask]
     lo, hi = (seen.min(axis=0), seen.max(axis=0)) if len(seen) else (np.zeros(3), np.zeros(3))
-    ctx = cached_context(scene, profile, lo, hi)
+    if not isinstance(scene.object, MeshObject):
+        ctx = cached_context(scene, profile, lo, hi)
     if ctx.occluders is not None and len(seen):
         origins, view = orthographic_rays(scene.camera)
         o = origins[mask]

@@ -7,7 +7,9 @@
 - half-space: a box whose top face is the plane, covering the shading points
   plus the largest lobe radius on every side and `Rm_max` deep, so no probe
   segment (all within `Rm_k` of its shading point) can reach another face;
-- occluder rectangles: two triangles each.
+- occluder rectangles: two triangles each;
+- a mesh object (`bssrdf_api.mesh.MeshObject`): its own triangles, as they are (it is the surface:
+  chord error 0), closed and outward by `bssrdf_api.mesh_check`, and in general not convex.
 
 Every mesh is closed (objects) and shares vertices between neighbouring
 triangles, so Embree's watertight test leaves no crack on an edge. Every
@@ -29,6 +31,7 @@ from functools import lru_cache
 import numpy as np
 
 from bssrdf_api.errors import InputError
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.scene import Box, HalfSpace, Sphere
 
 # Chord error bound: relative to the sphere radius (curvature: the facets'
@@ -49,10 +52,16 @@ class Mesh:
     faces: np.ndarray     # (F, 3) int32, counter-clockwise seen from outside
     normals: np.ndarray   # (F, 3) float64 unit, outward
     chord_error: float = 0.0  # largest distance from the mesh to the exact surface
-    solid: Sphere | Box | None = None  # the closed shape the mesh bounds (None: an open surface)
+    solid: Sphere | Box | MeshObject | None = None  # the closed shape the mesh bounds (None: an open surface)
+
+    @property
+    def convex(self) -> bool:
+        """Whether the solid is one of the convex analytic shapes (a mesh object need not be)."""
+        return isinstance(self.solid, (Sphere, Box))
 
     def contains(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Inside the solid, and whether that is certain (not within the chord error of the surface)."""
+        """Inside the solid, and whether that is certain (not within the chord error of the surface);
+        the convex solids only."""
         if isinstance(self.solid, Sphere):
             offset = points - self.solid.center
             gap = np.sqrt(np.einsum("ij,ij->i", offset, offset)) - self.solid.radius
@@ -219,8 +228,20 @@ def rectangle_mesh(corners: np.ndarray) -> Mesh:
     return _mesh(np.asarray(corners, dtype=np.float64), [(0, 1, 2), (0, 2, 3)])
 
 
+@lru_cache(maxsize=4)
+def object_triangles(obj: MeshObject) -> Mesh:
+    """A mesh object's own triangles as a `Mesh` (faces int32 for Embree); remembered per object."""
+    if len(obj.vertices) >= 2**31:
+        raise InputError("object", f"has {len(obj.vertices)} vertices, more than Embree's int32 indices allow")
+    return _read_only(Mesh(np.ascontiguousarray(obj.vertices), obj.faces.astype(np.int32), np.array(obj.normals),
+                           0.0, obj))
+
+
 def object_mesh(obj, rm_min: float, rm_max: float, region_lo: np.ndarray, region_hi: np.ndarray) -> Mesh:
-    """The translucent object's mesh: sphere, box or half-space box (`region` bounds the shading points)."""
+    """The translucent object's mesh: sphere, box, half-space box (`region` bounds the shading points) or
+    the mesh object's own."""
+    if isinstance(obj, MeshObject):
+        return object_triangles(obj)
     if isinstance(obj, Sphere):
         return sphere_mesh(obj, chord_tolerance(obj.radius, rm_min))
     if isinstance(obj, Box):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from reference.analytic import require_analytic
 from bssrdf_api.scene import Box, HalfSpace, Rectangle, Sphere
 
 
@@ -28,6 +29,7 @@ def line_crossings(obj, origins, directions):
     normals : ndarray, shape (N, 2, 3)
         Outward unit normals at the crossings.
     """
+    require_analytic(obj)
     o = np.asarray(origins, dtype=np.float64)
     d = np.asarray(directions, dtype=np.float64)
     if isinstance(obj, Sphere):

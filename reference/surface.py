@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from reference.analytic import require_analytic
 from bssrdf_api.errors import InputError
 from bssrdf_api.scene import Box, HalfSpace, Sphere
 
@@ -19,6 +20,7 @@ def surface_normal(obj, point) -> np.ndarray:
         If the point is further than 1e-6 x the object's size from the surface,
         or lies on an edge of a box, where the normal is undefined.
     """
+    require_analytic(obj)
     p = np.asarray(point, dtype=np.float64)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InputError("--at", f"must be three finite numbers X,Y,Z, got {point!r}")
