@@ -28,16 +28,20 @@ def derive_seed(seed: int, identity: str) -> int:
     return int(rng_for(seed, "job", identity).integers(SEED_BOUND))
 
 
+REFERENCE_CODE = ("reference", "impl_mitsuba")  # what computes the exact images and the ground truths
+CONVERGED_CODE = ("bssrdf_api", "reference", "impl_numpy")  # what computes a converged render on embree
+
+
 @functools.cache
-def _code_version() -> str:
-    """The package version and a hash of the code that computes reference images (the exact
-    integrals, the ground truth): a change to either makes every cached reference stale."""
+def _code_version(packages: tuple[str, ...] = REFERENCE_CODE) -> str:
+    """The package version and a hash of the code that computes reference images (`packages`): a
+    change to it makes every cached reference it computed stale."""
     try:
         version = metadata.version("bssrdf-bench")
     except metadata.PackageNotFoundError:
         version = "unknown"
     digest = hashlib.sha256()
-    for package in ("reference", "impl_mitsuba"):
+    for package in packages:
         root = Path(importlib.util.find_spec(package).origin).parent
         for path in sorted(root.rglob("*.py")):
             digest.update(path.relative_to(root).as_posix().encode() + path.read_bytes())
@@ -66,6 +70,8 @@ class Job:
     compare: str = "exact"
     reference_spp: int | None = None
     reference_stderr: float | None = None
+    reference_strategy: str | None = None  # compare = "converged": the trusted strategy and implementation
+    reference_impl: str | None = None
     scene_src: str | None = field(default=None, compare=False)
     profile_src: str | None = field(default=None, compare=False)
     medium_src: str | None = field(default=None, compare=False)
@@ -86,6 +92,8 @@ class Job:
     def key(self) -> str:
         """The stable job key: the image identity and what it is compared with."""
         compare = self.compare
+        if self.reference_strategy is not None:
+            compare += f"@{self.reference_impl}:{self.reference_strategy}"
         if self.reference_spp is not None:
             compare += f"@{self.reference_spp}"
         if self.reference_stderr is not None:
@@ -101,6 +109,7 @@ class Job:
         """What the store keeps in the job's ``params`` column."""
         return {"resolution": list(self.resolution) if self.resolution else None, "compare": self.compare,
                 "reference_spp": self.reference_spp, "reference_stderr": self.reference_stderr,
+                "reference_strategy": self.reference_strategy, "reference_impl": self.reference_impl,
                 "derived_seed": self.derived_seed}
 
     def load_scene(self) -> Scene:
@@ -116,14 +125,19 @@ class Job:
             return Reference("ground-truth", self.scene, self.resolution, medium=self.medium,
                              spp=self.reference_spp, target_stderr=self.reference_stderr, scene_src=self.scene_src,
                              medium_src=self.medium_src)
+        if self.compare == "converged":
+            return Reference("converged", self.scene, self.resolution, profile=self.profile, spp=self.reference_spp,
+                             strategy=self.reference_strategy, impl=self.reference_impl, scene_src=self.scene_src,
+                             profile_src=self.profile_src)
         return None
 
 
 @dataclass(frozen=True)
 class Reference:
-    """A reference image shared by many jobs: the exact image of (scene, profile), or a ground truth."""
+    """A reference image shared by many jobs: the exact image of (scene, profile), a ground truth, or a
+    converged render of (scene, profile) by a trusted strategy."""
 
-    kind: str  # "exact" | "ground-truth"
+    kind: str  # "exact" | "ground-truth" | "converged"
     scene: str
     resolution: tuple[int, int] | None
     profile: str | None = None
@@ -131,13 +145,20 @@ class Reference:
     spp: int | None = None  # a ground truth's samples per pixel (with target_stderr: the cap, or None)
     target_stderr: float | None = None  # a ground truth rendered to this median relative stderr
     seed: int = 0
+    strategy: str | None = None  # a converged render's strategy and implementation
+    impl: str | None = None
     scene_src: str | None = field(default=None, compare=False)
     profile_src: str | None = field(default=None, compare=False)
     medium_src: str | None = field(default=None, compare=False)
 
     @property
     def identity(self) -> str:
-        what = f"profile={self.profile}" if self.kind == "exact" else f"medium={self.medium}|spp={self.spp}"
+        if self.kind == "exact":
+            what = f"profile={self.profile}"
+        elif self.kind == "converged":
+            what = f"profile={self.profile}|impl={self.impl}|strategy={self.strategy}|spp={self.spp}"
+        else:
+            what = f"medium={self.medium}|spp={self.spp}"
         if self.target_stderr is not None:
             what += f"|stderr={self.target_stderr:g}"
         res = "" if self.resolution is None else f"|res={self.resolution[0]}x{self.resolution[1]}"
@@ -150,5 +171,6 @@ class Reference:
     def cache_name(self, content: str) -> str:
         """File name in the reference cache: a hash of the content (scene digest, profile or
         medium, spp, seed, code version), so a stale reference is never reused."""
-        text = json.dumps([self.kind, content, self.spp, self.target_stderr, self.derived_seed, _code_version()])
+        text = json.dumps([self.kind, content, self.spp, self.target_stderr, self.derived_seed,
+                           _code_version(CONVERGED_CODE if self.kind == "converged" else REFERENCE_CODE)])
         return f"{self.kind}/{hashlib.sha256(text.encode()).hexdigest()[:32]}.exr"

@@ -15,7 +15,11 @@ strategy (or medium) × spp × seed::
     profiles = ["gaussian:v=0.01", "skin"]
     strategies = ["mis-uniform/mis/all", "uniform-disk"]
     spp = [64]                       # or: convergence = { max_spp = 1024 } for spp 1, 2, 4, ..., 1024
-    compare = "exact"                # exact (default) | none
+    compare = "exact"                # exact (default) | converged | none
+    # converged: against a render by a trusted unbiased strategy at a multiple of the job's spp,
+    # computed once and cached, its variance carried into the bias test (for meshes: no exact value)
+    # converged_strategy = "mis-uniform/mis/all"   # (default) on implementation converged_impl = "embree"
+    # converged_factor = 16                        # (default) its spp = factor x the job's spp
 
     [[groups]]
     name = "ground-truth"
@@ -53,7 +57,9 @@ MAX_RESOLUTION = 8192
 _SUITE_KEYS = {"name", "description", "seeds", "resolution", "groups"}
 _GROUP_KEYS = {"name", "scenes", "implementations", "profiles", "media", "strategies", "spp", "convergence",
                "seeds", "resolution", "compare", "reference_spp",
-               "reference_stderr"}
+               "reference_stderr", "converged_strategy", "converged_impl", "converged_factor"}
+CONVERGED_KEYS = ("converged_strategy", "converged_impl", "converged_factor")
+CONVERGED_STRATEGY, CONVERGED_IMPL, CONVERGED_FACTOR = "mis-uniform/mis/all", "embree", 16
 
 
 @dataclass(frozen=True)
@@ -170,10 +176,31 @@ def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job
             raise f.error(f"{at}{key}", "applies only to mitsuba")
     profiles = [f.profile(p, f"{at}profiles[{j}]") for j, p in enumerate(f.str_list(g, "profiles", at))]
     strategies = [f.strategy(s, f"{at}strategies[{j}]") for j, s in enumerate(f.str_list(g, "strategies", at))]
-    compare = f.choice(g, "compare", at, ("exact", "none"), "exact")
+    compare = f.choice(g, "compare", at, ("exact", "converged", "none"), "exact")
+    converged = _converged(f, g, at, compare)
     return [Job(impl=impl, scene=s, resolution=resolution, profile=p, strategy=st, spp=n, seed=seed,
-                compare=compare, scene_src=f.located(s), profile_src=f.located(p))
+                compare=compare, scene_src=f.located(s), profile_src=f.located(p),
+                **({} if converged is None else {"reference_spp": converged[2] * n, "reference_strategy": converged[0],
+                                                 "reference_impl": converged[1]}))
             for s in scenes for p in profiles for impl in impls for st in strategies for n in spp for seed in seeds]
+
+
+def _converged(f: "_Fields", g: dict, at: str, compare: str):
+    """``(strategy, implementation, factor)`` of a group's converged reference, or None."""
+    if compare != "converged":
+        for key in CONVERGED_KEYS:
+            if key in g:
+                raise f.error(f"{at}{key}", "applies only to compare = \"converged\"")
+        return None
+    strategy = f.strategy(g.get("converged_strategy", CONVERGED_STRATEGY), f"{at}converged_strategy")
+    trusted = Strategy.parse(strategy)
+    if trusted.biased_by_construction or trusted.baseline or trusted.axis == "normal":
+        raise f.error(f"{at}converged_strategy", f"must be an unbiased strategy (axis MIS), got {strategy!r}")
+    impl = g.get("converged_impl", CONVERGED_IMPL)
+    if impl not in implementation_names():
+        raise f.error(f"{at}converged_impl", f"must be one of {', '.join(implementation_names())}, got {impl!r}")
+    factor = f.integer(g, "converged_factor", at, minimum=2) if "converged_factor" in g else CONVERGED_FACTOR
+    return strategy, impl, factor
 
 
 def _spp_list(f: "_Fields", g: dict, at: str) -> list[int]:

@@ -72,6 +72,8 @@ def reference_content(ref: Reference) -> str:
     scene = load_scene(ref.scene_src or ref.scene).with_resolution(ref.resolution)
     if ref.kind == "exact":
         return f"{scene.digest}|{parse_profile(ref.profile_src or ref.profile).spec}"
+    if ref.kind == "converged":
+        return f"{scene.digest}|{parse_profile(ref.profile_src or ref.profile).spec}|{ref.impl}|{ref.strategy}"
     medium = _medium(ref.medium_src or ref.medium)
     return f"{scene.digest}|{getattr(medium, 'spec', repr(medium))}"
 
@@ -153,6 +155,13 @@ def _reference_outcome(ref: Reference, start: float) -> dict:
         mean, mask = exact_image(scene, parse_profile(ref.profile_src or ref.profile))
         channels = {c: mean[..., i] for i, c in enumerate("RGB")}
         channels["mask"] = np.asarray(mask, dtype=np.float32)
+    elif ref.kind == "converged":  # an unbiased render at many spp: its variance goes into the bias test
+        impl = implementation(ref.impl, field="converged_impl")
+        result = render_checked(ref.impl, impl, scene, parse_profile(ref.profile_src or ref.profile),
+                                Strategy.parse(ref.strategy), ref.spp, ref.derived_seed, None)
+        channels = {name: result.channels()[name] for name in ("R", "G", "B", "var.R", "var.G", "var.B", "mask")}
+        meta.update(spp=result.spp, strategy=ref.strategy, impl=ref.impl, seed=ref.derived_seed,
+                    warnings=list(result.warnings))
     else:
         from impl_mitsuba.ground_truth import render_ground_truth
         result = render_ground_truth(scene, _medium(ref.medium_src or ref.medium), ref.spp, ref.derived_seed,

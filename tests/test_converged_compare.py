@@ -1,0 +1,62 @@
+"""compare = "converged" (suites/suite.py, suites/jobs.py, suites/worker.py): a group judged against a
+cached render by a trusted unbiased strategy at a multiple of the job's spp, its variance carried
+into the bias test.
+
+The run test is a small calibration on the analytic corner, where `exact` is the truth: an unbiased
+strategy is not flagged against either reference, and axis `normal`, biased at the cube's edges
+(SPEC §3), is flagged against both. The false-positive rate of the converged comparison is the
+bias test's own (the reference's variance enters its interval): measured by
+`python -m tools.converged_calibration` (docs/meshes.md) over seeds, kept under docs/measured/.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from bssrdf_api.errors import InputError
+from suites.executors import LocalPool
+from suites.runner import run_suite
+from suites.store import Store
+from suites.suite import parse_suite
+
+
+def _suite(compare: str, **extra):
+    return {"name": "conv", "resolution": [12, 12], "groups": [{
+        "name": "g", "scenes": ["corner"], "implementations": ["embree"], "profiles": ["gaussian:v=0.01"],
+        "strategies": ["mis-uniform/mis/all", "normal/mis/all"], "spp": [64], "compare": compare, **extra}]}
+
+
+def test_converged_jobs_name_their_trusted_reference_in_the_key():
+    jobs = parse_suite(_suite("converged")).jobs
+    assert jobs[0].key.endswith("|compare=converged@embree:mis-uniform/mis/all@1024")
+    ref = jobs[0].reference
+    assert (ref.kind, ref.spp, ref.strategy, ref.impl) == ("converged", 1024, "mis-uniform/mis/all", "embree")
+    assert jobs[0].reference == jobs[1].reference  # one converged render serves the group's strategies
+    assert parse_suite(_suite("converged", converged_factor=4)).jobs[0].reference.spp == 256
+
+
+@pytest.mark.parametrize("extra, field", [({"converged_strategy": "normal/mis/all"}, "converged_strategy"),
+                                          ({"converged_strategy": "pbrt-v3"}, "converged_strategy"),
+                                          ({"converged_factor": 1}, "converged_factor"),
+                                          ({"converged_impl": "nope"}, "converged_impl")])
+def test_a_converged_reference_must_be_trusted(extra, field):
+    with pytest.raises(InputError, match=field):
+        parse_suite(_suite("converged", **extra))
+
+
+def test_converged_keys_apply_only_to_a_converged_comparison():
+    with pytest.raises(InputError, match="converged_factor"):
+        parse_suite(_suite("exact", converged_factor=4))
+
+
+def test_converged_and_exact_give_the_same_verdicts_on_the_corner(tmp_path):
+    store = Store(tmp_path / "s.sqlite")
+    verdicts = {}
+    for compare in ("exact", "converged"):
+        run = run_suite(parse_suite(_suite(compare)), store, LocalPool(2), progress=False)
+        df = store.results(run.run_id)
+        assert (df["status"] == "ok").all(), df["error"].tolist()
+        verdicts[compare] = dict(zip(df["strategy"], df["bias_detected"].astype(bool)))
+        if compare == "converged":
+            assert df["exact_path"].str.startswith("cache/converged/").all()
+    assert verdicts["exact"] == verdicts["converged"] == {"mis-uniform/mis/all": False, "normal/mis/all": True}
