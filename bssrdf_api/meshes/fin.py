@@ -3,12 +3,13 @@ from 0.1 to 2 Rm of gaussian:v=0.01 (Rm = 0.353 mm), bent along its length and c
 
 The grid sphere (`bssrdf_api.meshes.grid`, poles at the tips) goes through the map
 
-    X = L/2 u,   Y = H/2 v,   Z = t(s)/2 (1 - u^8)^(1/8) w / sqrt(1 - u^2) + B u^2 + C v^2,
+    X = L/2 u,   Y = H/2 v,   Z = t(s)/2 (1 - u^16)^(1/16) w / sqrt(1 - u^2) + B u^2 + C v^2,
 
 ``(v, w, u)`` the unit direction, ``s = (u + 1)/2`` the place along the length and
-``t(s) = t_0 (t_1/t_0)^s``. Its Jacobian is triangular with a positive diagonal, so the mesh stays
-closed and oriented outward; along the centre line (v = 0) the thickness is
-``t(s) (1 - u^8)^(1/8)``: t(s) to within 7% for |u| < 0.9, rounding off at the tips.
+``t(s) = t_0 (t_1/t_0)^((s - 0.05)/0.9)``: t_0 at 5% of the length, t_1 at 95%. Its Jacobian is
+triangular with a positive diagonal, so the mesh stays closed and oriented outward; along the
+centre line (v = 0) the thickness is ``t(s) (1 - u^16)^(1/16)``: t(s) to within 1.3% for
+|u| < 0.9, rounding off at the tips.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ TRIANGLES = 100_000
 
 def thickness(s):
     """The fin's nominal thickness t(s) at the fraction s in [0, 1] of its length (mm)."""
-    return THICKNESS[0] * (THICKNESS[1] / THICKNESS[0]) ** np.asarray(s, dtype=np.float64)
+    return THICKNESS[0] * (THICKNESS[1] / THICKNESS[0]) ** ((np.asarray(s, dtype=np.float64) - 0.05) / 0.9)
 
 
 def fin(triangles: int = TRIANGLES) -> tuple[np.ndarray, np.ndarray]:
@@ -37,6 +38,6 @@ def fin(triangles: int = TRIANGLES) -> tuple[np.ndarray, np.ndarray]:
     v, w, u = d[:, 0], d[:, 1], d[:, 2]
     ring = np.sqrt(np.maximum(1.0 - u * u, 0.0))
     across = np.divide(w, ring, out=np.zeros_like(w), where=ring > 0)  # w / sqrt(1 - u^2), 0 at the tips
-    t = thickness(0.5 * (u + 1.0)) * (1.0 - u**8) ** 0.125
+    t = thickness(0.5 * (u + 1.0)) * (1.0 - u**16) ** 0.0625
     points = np.stack([0.5 * LENGTH * u, 0.5 * HEIGHT * v, 0.5 * t * across + BEND * u * u + CURL * v * v], axis=1)
     return points, faces
