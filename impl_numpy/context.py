@@ -9,7 +9,8 @@
   float32 answer for a ray within an ulp of an occluder's edge depends on the
   scene around it, and the images stay as they were. With a convex object the
   scene carries the occluders' rectangles, which decide the rays far from their
-  edges (`impl_numpy.irradiance`);
+  edges (`impl_numpy.irradiance`). A mesh object with no occluder casts its shadow rays into its
+  own probe scene (one BVH, not two: a million triangles' is ~160 MB);
 - ``occluders``: occluders alone (is a primary hit hidden behind one?), or None.
 
 All share the local origin (the object's centre (a mesh object's: its bounding box's), or for the half-space the
@@ -48,7 +49,7 @@ class EmbreeContext:
 
     def ray_scenes(self) -> list[RayScene]:
         """The scenes the probe and shadow rays go to (whose `ray_seconds` a render reports)."""
-        return [self.object] + ([self.shadow] if self.shadow is not None else [])
+        return [self.object] + ([self.shadow] if self.shadow not in (None, self.object) else [])
 
     def describe(self) -> dict:
         """What the tessellation is, for the result's `extra`."""
@@ -92,8 +93,9 @@ def build_ray_scenes(scene, mesh: Mesh, origin: np.ndarray) -> tuple[RayScene, R
     """The object, shadow and occluder scenes of `scene` with its object tessellated as `mesh`."""
     occluders = [rectangle_mesh(o.corners) for o in scene.occluders]
     convex = isinstance(scene.object, CONVEX_OBJECTS)
-    if not occluders and convex:
-        return build_ray_scene([mesh], origin), None, None
+    if not occluders:  # a mesh object that may shadow itself: its shadow rays go to the same scene
+        alone = build_ray_scene([mesh], origin)
+        return alone, None if convex else alone, None
     shadow = build_ray_scene([mesh] + occluders, origin)
     if convex:  # only the occluders can block: their rectangles decide the rays away from their edges
         shadow.rectangles = to_local(shadow, np.array([o.corners for o in scene.occluders])).astype(np.float64)

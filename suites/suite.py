@@ -51,7 +51,7 @@ from bssrdf_api.registry import GROUND_TRUTH, implementation_names
 from suites.jobs import Job
 from bssrdf_api.scene import BUILTIN_SCENES, load_scene
 
-BUILTIN_SUITES = ("smoke", "nightly", "stability", "perf", "claims", "calibration")
+BUILTIN_SUITES = ("smoke", "nightly", "stability", "perf", "claims", "calibration", "meshes")
 MAX_RESOLUTION = 8192
 
 _SUITE_KEYS = {"name", "description", "seeds", "resolution", "groups"}
