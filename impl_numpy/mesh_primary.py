@@ -31,3 +31,12 @@ def mesh_primary_hits(scene, ray_scene: RayScene, mesh):
     points, normals = np.zeros_like(o), np.zeros_like(o)
     points[mask], normals[mask] = o[mask] + t[:, None] * view, n
     return points.reshape(*shape, 3), normals.reshape(*shape, 3), mask.reshape(shape)
+
+
+def mesh_view(scene):
+    """`mesh_primary_hits` of a scene whose object is a mesh, with an Embree scene of its own (no
+    profile needed): what `bssrdf-bench points` writes for an outside renderer."""
+    from impl_numpy.embree_scene import build_ray_scene
+    from impl_numpy.tessellation import object_triangles
+    mesh = object_triangles(scene.object)
+    return mesh_primary_hits(scene, build_ray_scene([mesh], scene.object.center), mesh)

@@ -3,7 +3,9 @@
 The points are the harness's own: the first crossing of each pixel-centre
 camera ray with the object (`reference.render.primary_hits`), projected
 exactly onto the surface (`reference.exact.value.on_surface`), the points the
-exact image and the reference render use. docs/external.md.
+exact image and the reference render use; on a mesh object, the fast path's (Embree's first hit,
+refined on the face's plane in float64, with the face's normal: `impl_numpy.mesh_primary`).
+docs/external.md.
 
 - ``.npz`` (float64): arrays ``P`` (H, W, 3), ``N`` (H, W, 3), ``mask`` (H, W) bool and
   ``scene``, ``scene_digest``, ``resolution`` (W, H);
@@ -20,7 +22,9 @@ import numpy as np
 from bssrdf_api.errors import InputError
 from bssrdf_api.exr import write_exr
 from bssrdf_api.files import atomic_write, output_file
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.scene import load_scene
+from impl_numpy.mesh_primary import mesh_view
 from reference.exact.value import on_surface
 from reference.render import primary_hits
 
@@ -35,6 +39,8 @@ def add_arguments(parser) -> None:
 
 def shading_points(scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """P (H, W, 3) on the surface, N (H, W, 3) outward, mask (H, W): unseen pixels 0."""
+    if isinstance(scene.object, MeshObject):
+        return mesh_view(scene)
     points, normals, mask = primary_hits(scene)
     P, N = np.zeros(points.shape), np.zeros(normals.shape)
     if mask.any():
