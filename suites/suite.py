@@ -74,11 +74,13 @@ class Suite:
     @property
     def digest(self) -> str:
         """SHA-256 of the suite's name, job keys and the contents of the files they name
-        (scenes, profiles, media): a resumed run must match it, so an edited scene file
+        (scenes and the meshes they name, profiles, media): a resumed run must match it, so an edited scene file
         cannot be mixed into a run started with the old one."""
         files = sorted({src for job in self.jobs for src in (job.scene_src, job.profile_src, job.medium_src)
                         if src and Path(src).is_file()})
         contents = [[f, hashlib.sha256(Path(f).read_bytes()).hexdigest()] for f in files]
+        scenes = sorted({job.scene_src for job in self.jobs if job.scene_src and Path(job.scene_src).is_file()})
+        contents += [[f, load_scene(f).digest] for f in scenes]  # a mesh file's content, beside its scene's
         text = json.dumps([self.name, [job.key for job in self.jobs], contents])
         return hashlib.sha256(text.encode()).hexdigest()
 

@@ -18,6 +18,7 @@ import platform
 import sys
 import tempfile
 import time
+import tomllib
 import traceback
 from datetime import datetime, timezone
 from pathlib import Path
@@ -36,6 +37,7 @@ from bssrdf_api.scene import load_scene
 
 
 INPUT_FIELDS = ("scene_src", "profile_src", "medium_src")  # the files a job or a reference may read
+SCENE_MESH = "scene_mesh"  # the mesh file a scene file names: (its path as written, its bytes)
 
 
 def _now() -> str:
@@ -102,23 +104,52 @@ def input_files(item: Job | Reference) -> dict[str, str]:
             texts[name] = Path(path).read_text() if path and Path(path).is_file() else None
         except (OSError, UnicodeDecodeError):
             texts[name] = None
+    if texts.get("scene_src") is not None:
+        texts[SCENE_MESH] = _scene_mesh(Path(item.scene_src), texts["scene_src"])
     return {name: text for name, text in texts.items() if text is not None}
+
+
+def _scene_mesh(scene_path: Path, text: str) -> tuple[str, bytes] | None:
+    """The mesh file a scene file's object names by a relative ``path``, as written, and its bytes
+    (None when it names none, or an absolute path: that one is read where the job runs)."""
+    try:
+        obj = tomllib.loads(text).get("object")
+    except tomllib.TOMLDecodeError:
+        return None
+    where = obj.get("path") if isinstance(obj, dict) else None
+    if not isinstance(where, str) or Path(where).is_absolute():
+        return None
+    try:
+        return where, (scene_path.resolve().parent / where).read_bytes()
+    except OSError:
+        return None
 
 
 @contextlib.contextmanager
 def local_inputs(item: Job | Reference, inputs: dict[str, str]):
     """``item`` reading its input files from copies of ``inputs`` in a temporary folder of this process
-    (removed on exit); the identity, the key and the seed do not depend on where the files are."""
+    (removed on exit), a scene's mesh file where its relative path puts it; the identity, the key and
+    the seed do not depend on where the files are."""
     if not inputs:
         yield item
         return
     with tempfile.TemporaryDirectory(prefix="bssrdf-bench-inputs-") as folder:
         local = {}
+        mesh = inputs.get(SCENE_MESH)
         for name, text in inputs.items():
-            path = Path(folder, name, Path(getattr(item, name)).name)
-            path.parent.mkdir()
+            if name == SCENE_MESH:
+                continue
+            base = Path(folder, name)
+            if name == "scene_src" and mesh is not None:  # deep enough that the mesh's ../ stay inside
+                base = base.joinpath(*["up"] * Path(mesh[0]).parts.count(".."))
+            path = base / Path(getattr(item, name)).name
+            path.parent.mkdir(parents=True)
             path.write_text(text)
             local[name] = str(path)
+            if name == "scene_src" and mesh is not None:
+                target = Path(os.path.normpath(path.parent / mesh[0]))
+                target.parent.mkdir(parents=True, exist_ok=True)
+                target.write_bytes(mesh[1])
         yield dataclasses.replace(item, **local)
 
 

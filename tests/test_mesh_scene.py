@@ -152,3 +152,21 @@ def test_the_fin_thickness_spans_a_tenth_to_two_rm_along_it():
         assert len(t) == 2
         widths.append(t[1] - t[0])
     assert min(widths) < 0.1 * RM and max(widths) > 1.95 * RM and np.all(np.diff(widths) > 0)
+
+
+def test_a_scenes_mesh_file_travels_with_its_job(tmp_path):
+    """A worker reads the scene from a copy (suites/worker.py `local_inputs`): the mesh file it names
+    by a relative path, ../ included, comes along, and the copy is the same scene."""
+    from suites.jobs import Job
+    from suites.worker import input_files, local_inputs
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "scenes").mkdir()
+    _ball().export(tmp_path / "meshes" / "ball.ply")
+    (tmp_path / "scenes" / "s.toml").write_text(SCENE.format(path="../meshes/ball.ply", extra=""))
+    job = Job(impl="embree", scene="s.toml", spp=2, seed=0, profile="gaussian:v=0.01",
+              strategy="mis-uniform/mis/all", scene_src=str(tmp_path / "scenes" / "s.toml"))
+    inputs = input_files(job)
+    assert inputs["scene_mesh"][0] == "../meshes/ball.ply"
+    with local_inputs(job, inputs) as local:
+        assert not local.scene_src.startswith(str(tmp_path))
+        assert load_scene(local.scene_src).digest == load_scene(job.scene_src).digest
