@@ -21,6 +21,7 @@ and checked once per process.
 from __future__ import annotations
 
 import hashlib
+import json
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -42,7 +43,7 @@ class MeshObject:
     vertices: np.ndarray
     faces: np.ndarray
     normals: np.ndarray
-    digest: str  # SHA-256 of the placed vertices and the faces: the scene's digest covers it
+    digest: str  # SHA-256 of what the mesh is made from and its placement: the scene's digest covers it
     source: str  # the file or the generator it came from
 
     def __repr__(self) -> str:
@@ -76,17 +77,26 @@ def rotation_matrix(degrees) -> np.ndarray:
 
 
 def placed_mesh(vertices, faces, source: str, scale=1.0, rotation=(0.0, 0.0, 0.0),
-                translation=(0.0, 0.0, 0.0)) -> MeshObject:
+                translation=(0.0, 0.0, 0.0), made_by: str | None = None) -> MeshObject:
     """The mesh moved into the scene (`scale` includes the units), checked.
+
+    Its digest hashes the vertices and faces as given (or `made_by`, a generator's name and
+    arguments) and the placement's numbers, not the placed float64 vertices: those may differ in
+    the last ulp between machines (SIMD sin and cos, BLAS kernels), the digest, which keys random
+    streams and caches, must not.
 
     Raises
     ------
     MeshError
         Naming the defect and the first faces at fault (`bssrdf_api.mesh_check`).
     """
-    v = np.asarray(vertices, dtype=np.float64) * np.asarray(scale, dtype=np.float64)
+    given_v, f = np.ascontiguousarray(vertices, dtype=np.float64), np.ascontiguousarray(faces, dtype=np.int64)
+    made = made_by.encode() if made_by is not None else given_v.tobytes() + f.tobytes()
+    placement = json.dumps([list(map(float, np.broadcast_to(scale, 3))), list(map(float, rotation)),
+                            list(map(float, translation))])
+    digest = hashlib.sha256(made + placement.encode()).hexdigest()
+    v = given_v * np.asarray(scale, dtype=np.float64)
     v = v @ rotation_matrix(rotation).T + np.asarray(translation, dtype=np.float64)
-    f = np.ascontiguousarray(faces, dtype=np.int64)
     if f.ndim != 2 or f.shape[1] != 3 or len(v) == 0 or f.min(initial=0) < 0 or f.max(initial=0) >= len(v):
         raise MeshError("is not a triangle mesh (faces must index its vertices)")
     if not np.all(np.isfinite(v)):
@@ -96,7 +106,6 @@ def placed_mesh(vertices, faces, source: str, scale=1.0, rotation=(0.0, 0.0, 0.0
         raise MeshError(problem)
     n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     n /= np.linalg.norm(n, axis=1, keepdims=True)
-    digest = hashlib.sha256(np.ascontiguousarray(v).tobytes() + f.tobytes()).hexdigest()
     for a in (v, f, n):
         a.setflags(write=False)
     return MeshObject(v, f, n, digest, source)
@@ -141,4 +150,5 @@ def mesh_from_generator(name: str, triangles: int | None, scale: tuple, rotation
         raise MeshError(f"triangles must be between 100 and {MAX_TRIANGLES}, got {triangles}")
     generate = GENERATORS[name]
     vertices, faces = generate() if triangles is None else generate(triangles)
-    return placed_mesh(vertices, faces, f"generator {name}", scale, rotation, translation)
+    return placed_mesh(vertices, faces, f"generator {name}", scale, rotation, translation,
+                       made_by=json.dumps(["generator", name, triangles]))

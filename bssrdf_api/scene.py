@@ -23,7 +23,6 @@ from bssrdf_api.mesh import UNITS, MeshError, MeshObject, mesh_from_file, mesh_f
 
 BUILTIN_SCENES = ("plane", "sphere", "corner", "slab", "slab-thin", "slab-thick")
 BUILTIN_MESH_SCENES = ("fin", "crease", "bumpy", "bumpy-1m")  # meshes made in code (bssrdf_api/meshes/)
-ANALYTIC_SHAPES = ("sphere", "box", "halfspace")
 
 
 @dataclass(frozen=True, eq=False)
@@ -229,20 +228,18 @@ def _parse_mesh(p: "_Fields", t: dict) -> MeshObject:
     rotation = p.vector(t, "rotation", "object.rotation") if "rotation" in t else np.zeros(3)
     translation = p.vector(t, "translation", "object.translation") if "translation" in t else np.zeros(3)
     place = tuple(scale * UNITS[units]), tuple(rotation), tuple(translation)
-    if "generator" in t:
-        name, field = p.string(t, "generator", "object.generator"), "object.generator"
-        triangles = t.get("triangles")
-        if triangles is not None and (isinstance(triangles, bool) or not isinstance(triangles, int)):
-            raise p.error("object.triangles", f"must be an integer, got {triangles!r}")
-        load = lambda: mesh_from_generator(name, triangles, *place)  # noqa: E731
-    else:
-        if "triangles" in t:
-            raise p.error("object.triangles", "applies only to a generator")
-        path, field = p.path(t, "path", "object.path"), "object.path"
-        load = lambda: mesh_from_file(str(path), (path.stat().st_size, path.stat().st_mtime_ns), *place)  # noqa: E731
+    triangles = t.get("triangles")
+    if triangles is not None and (isinstance(triangles, bool) or not isinstance(triangles, int)
+                                  or "generator" not in t):
+        raise p.error("object.triangles", f"must be an integer, with a generator only, got {triangles!r}")
+    if "path" in t:
+        path = p.path(t, "path", "object.path")
     try:
-        return load()
+        if "generator" in t:
+            return mesh_from_generator(p.string(t, "generator", "object.generator"), triangles, *place)
+        return mesh_from_file(str(path), (path.stat().st_size, path.stat().st_mtime_ns), *place)
     except MeshError as exc:
+        field = "object.generator" if "generator" in t else "object.path"
         raise p.error(field, f"{t.get('path') or t.get('generator')}: {exc}") from None
 
 

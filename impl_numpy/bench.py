@@ -24,6 +24,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.rng import rng_for
 from impl_numpy.embree_scene import intersect, to_local
 from impl_numpy.multi_hit import probe_hits
@@ -146,7 +147,7 @@ def run_bench(scene, profile, spp=256, probe_spp=64, seed=0, threads=None, segme
     probe = embree_throughput(ctx, o, d, length, threads, repeats=5)
     speeds = {s.name: render_speed(scene, profile, s, spp, seed, threads) for s in all_strategies()}
     mis_ratio, skin = weight_mis_ratio(scene, spp, seed, threads)
-    ref = reference_speed(scene, profile, DEFAULT, spp, seed)
+    ref = None if isinstance(scene.object, MeshObject) else reference_speed(scene, profile, DEFAULT, spp, seed)
     main = speeds[DEFAULT.name]
     return {
         "probe_mrays_per_s": probe["mrays_per_s"],
@@ -155,7 +156,7 @@ def run_bench(scene, profile, spp=256, probe_spp=64, seed=0, threads=None, segme
         "ray_time_share": main["ray_time_share"],
         "ray_only_bound_samples_per_s": main["ray_only_bound_samples_per_s"],
         "weight_mis_time_ratio": mis_ratio,
-        "speedup_vs_reference": main["samples_per_s"] / ref["samples_per_s"],
+        "speedup_vs_reference": None if ref is None else main["samples_per_s"] / ref["samples_per_s"],  # a mesh: none
         "details": {"scene": scene.name, "profile": profile.spec, "spp": spp, "probe_spp": probe_spp,
                     "threads": threads, "triangles": int(len(ctx.mesh.faces)), "probe": probe,
                     "reference": ref, "skin_mis": skin["mis"], "skin_single": skin["single"], "renders": speeds},

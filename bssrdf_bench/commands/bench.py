@@ -42,7 +42,8 @@ def _print(out: dict) -> None:
     print(f"ray casting share of the time: {out['ray_time_share']:.1%}")
     print(f"rays alone would allow:        {out['ray_only_bound_samples_per_s'] / 1e6:.3f} M samples/s")
     print(f"weight MIS / single (skin):    {out['weight_mis_time_ratio']:.3f}")
-    print(f"speedup over the reference:    {out['speedup_vs_reference']:.1f}x")
+    if out["speedup_vs_reference"] is not None:  # the reference does not render meshes
+        print(f"speedup over the reference:    {out['speedup_vs_reference']:.1f}x")
     print(f"{'strategy':32s} {'samples/s':>10s} {'us/sample outside Embree':>25s}")
     for name, rate in out["samples_per_s"].items():
         print(f"  {name:30s} {rate / 1e6:8.3f} M {out['outside_embree_us_per_sample'][name]:25.3f}")
