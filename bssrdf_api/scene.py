@@ -22,7 +22,7 @@ from bssrdf_api.errors import InputError
 from bssrdf_api.mesh import UNITS, MeshError, MeshObject, mesh_from_file, mesh_from_generator
 
 BUILTIN_SCENES = ("plane", "sphere", "corner", "slab", "slab-thin", "slab-thick")
-BUILTIN_MESH_SCENES = ("fin", "crease", "bumpy", "bumpy-1m")  # meshes made in code (bssrdf_api/meshes/)
+BUILTIN_MESH_SCENES = ("fin", "crease", "pleat", "bumpy", "bumpy-1m")  # meshes made in code (bssrdf_api/meshes/)
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,9 +20,9 @@ from suites.store import Store
 from suites.suite import parse_suite
 
 
-def _suite(compare: str, **extra):
+def _suite(compare: str, scene: str = "corner", **extra):
     return {"name": "conv", "resolution": [12, 12], "groups": [{
-        "name": "g", "scenes": ["corner"], "implementations": ["embree"], "profiles": ["gaussian:v=0.01"],
+        "name": "g", "scenes": [scene], "implementations": ["embree"], "profiles": ["gaussian:v=0.01"],
         "strategies": ["mis-uniform/mis/all", "normal/mis/all"], "spp": [64], "compare": compare, **extra}]}
 
 
@@ -60,3 +60,14 @@ def test_converged_and_exact_give_the_same_verdicts_on_the_corner(tmp_path):
         if compare == "converged":
             assert df["exact_path"].str.startswith("cache/converged/").all()
     assert verdicts["exact"] == verdicts["converged"] == {"mis-uniform/mis/all": False, "normal/mis/all": True}
+
+
+def test_axis_normal_is_caught_at_the_pleats_folds_against_a_converged_render(tmp_path):
+    """On the pleated mesh (every wall perpendicular to the next: bssrdf_api/meshes/pleat.py), with no
+    exact value: axis `normal` (-27% at 2048 spp, 32 x 32) is flagged, the unbiased axis MIS is not."""
+    store = Store(tmp_path / "s.sqlite")
+    run = run_suite(parse_suite(_suite("converged", scene="pleat")), store, LocalPool(2), progress=False)
+    df = store.results(run.run_id)
+    assert (df["status"] == "ok").all(), df["error"].tolist()
+    assert dict(zip(df["strategy"], df["bias_detected"].astype(bool))) == {"mis-uniform/mis/all": False,
+                                                                           "normal/mis/all": True}

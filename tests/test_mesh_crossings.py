@@ -25,8 +25,8 @@ from impl_numpy.tessellation import Mesh
 from reference.profile import parse_profile
 from tests.brute_force import chords, probe_like, segment_crossings
 
-MESH_SCENES = ("fin", "crease", "bumpy", "bumpy-1m")
-SEGMENTS = {"fin": 300, "crease": 300, "bumpy": 300, "bumpy-1m": 100}
+MESH_SCENES = ("fin", "crease", "pleat", "bumpy", "bumpy-1m")
+SEGMENTS = {"fin": 300, "crease": 300, "pleat": 300, "bumpy": 300, "bumpy-1m": 100}
 RM = {"gaussian:v=0.01": 0.3525, "skin": 9.61}
 
 

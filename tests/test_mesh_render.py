@@ -16,7 +16,7 @@ from reference.strategy import Strategy
 from tests.cli import bench
 from tests.plugins import EXAMPLE, EXAMPLE_STRATEGIES, register
 
-MESHES = ("fin", "crease", "bumpy")
+MESHES = ("fin", "crease", "pleat", "bumpy")
 
 
 @pytest.mark.parametrize("name", MESHES)

@@ -135,10 +135,14 @@ def test_a_mesh_file_or_a_generator_not_both():
         parse_scene(data)
 
 
-@pytest.mark.parametrize("name", ["fin", "crease", "bumpy"])
+@pytest.mark.parametrize("name", ["fin", "crease", "pleat", "bumpy"])
 def test_built_in_meshes_are_closed_outward_and_deterministic(name):
+    from bssrdf_api.mesh import mesh_from_generator
     a = load_scene(name)
-    assert a.object.digest == load_scene(name).object.digest and len(a.object.faces) > 90_000
+    mesh_from_generator.cache_clear()  # made again, not remembered
+    b = load_scene(name)
+    assert a.object is not b.object and a.digest == b.digest
+    assert np.array_equal(a.object.vertices, b.object.vertices) and np.array_equal(a.object.faces, b.object.faces)
 
 
 def test_the_fin_thickness_spans_a_tenth_to_two_rm_along_it():

@@ -6,6 +6,7 @@ with ``generator = "NAME"`` (and optionally ``triangles = N``) and it is made ag
 from bssrdf_api.meshes.bumpy import bumpy
 from bssrdf_api.meshes.crease import crease
 from bssrdf_api.meshes.fin import fin
+from bssrdf_api.meshes.pleat import pleat
 
-GENERATORS = {"fin": fin, "crease": crease, "bumpy": bumpy}
+GENERATORS = {"fin": fin, "crease": crease, "pleat": pleat, "bumpy": bumpy}
 MAX_TRIANGLES = 4_000_000
