@@ -25,7 +25,7 @@ def segment_crossings(vertices, faces, origin, direction, length):
         q = np.cross(s, e1)
         v = (q @ direction) * inv
         t = np.einsum("ij,ij->i", e2, q) * inv
-    hit = (det != 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0) & (t <= length)
+        hit = (det != 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0) & (t <= length)
     order = np.argsort(t[hit])
     return t[hit][order], near[hit][order]
 

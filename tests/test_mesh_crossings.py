@@ -1,7 +1,7 @@
 """The fast path's crossings on the built-in meshes against an independent brute-force ray/triangle
 intersection (tests/brute_force.py): every crossing of every segment, in order.
 
-Segments are random chords of each mesh's bounding box (the creased mesh's cross it up to 40
+Segments are random chords of each mesh's bounding box (the creased mesh's cross it up to 8
 times) and probe-like segments about surface points (along the normal and tangents, 2 Rm long for
 gaussian:v=0.01 and skin). A crossing agrees when the points are within float32 rounding of the
 scene's extent off the brute force's face, and as far along the segment as a re-cast's offset

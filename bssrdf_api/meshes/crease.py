@@ -1,5 +1,6 @@
 """A creased, concave solid: a ball pleated into sharp V-shaped valleys in longitude and latitude,
-so that a probe segment crosses fold after fold (nested crossings, up to ``2 (K + M)`` on a line).
+so that a probe segment crosses fold after fold (nested crossings: random chords up to 8 times,
+probe segments 2 Rm long up to 5, tests/test_mesh_crossings.py).
 
 The grid sphere's directions (`bssrdf_api.meshes.grid`) are scaled radially by
 
