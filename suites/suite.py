@@ -47,6 +47,7 @@ from pathlib import Path
 from reference.profile import parse_profile
 from reference.strategy import Strategy
 from bssrdf_api.errors import InputError
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.registry import GROUND_TRUTH, implementation_names
 from suites.jobs import Job
 from bssrdf_api.scene import BUILTIN_SCENES, load_scene
@@ -180,6 +181,11 @@ def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job
     strategies = [f.strategy(s, f"{at}strategies[{j}]") for j, s in enumerate(f.str_list(g, "strategies", at))]
     compare = f.choice(g, "compare", at, ("exact", "converged", "none"), "exact")
     converged = _converged(f, g, at, compare)
+    meshes = [s for s in scenes if isinstance(load_scene(f.located(s)).object, MeshObject)]
+    if meshes and (compare == "exact" or "reference" in impls):
+        what = "compare = \"exact\"" if compare == "exact" else "implementation reference"
+        raise f.error(f"{at}scenes", f"{meshes[0]!r} is a mesh: {what} is not applicable (analytic shapes only); "
+                                     "use compare = \"converged\" and the embree implementation")
     return [Job(impl=impl, scene=s, resolution=resolution, profile=p, strategy=st, spp=n, seed=seed,
                 compare=compare, scene_src=f.located(s), profile_src=f.located(p),
                 **({} if converged is None else {"reference_spp": converged[2] * n, "reference_strategy": converged[0],

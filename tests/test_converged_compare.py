@@ -76,3 +76,11 @@ def test_axis_normal_is_caught_at_the_pleats_folds_against_a_converged_render(tm
     assert (df["status"] == "ok").all(), df["error"].tolist()
     assert dict(zip(df["strategy"], df["bias_detected"].astype(bool))) == {"mis-uniform/mis/all": False,
                                                                            "normal/mis/all": True}
+
+
+@pytest.mark.parametrize("extra", [{"compare": "exact"}, {"compare": "converged", "implementations": ["reference"]}])
+def test_a_mesh_scene_is_refused_where_only_analytic_shapes_apply(extra):
+    data = _suite("converged", scene="pleat")
+    data["groups"][0].update(extra)
+    with pytest.raises(InputError, match="'pleat' is a mesh: .* not applicable"):
+        parse_suite(data)
