@@ -80,8 +80,8 @@ def placed_mesh(vertices, faces, source: str, scale=1.0, rotation=(0.0, 0.0, 0.0
                 translation=(0.0, 0.0, 0.0), made_by: str | None = None) -> MeshObject:
     """The mesh moved into the scene (`scale` includes the units), checked.
 
-    Its digest hashes the vertices and faces as given (or `made_by`, a generator's name and
-    arguments) and the placement's numbers, not the placed float64 vertices: those may differ in
+    Its digest hashes the vertices and faces as given (or `made_by`, a generator's name, arguments
+    and code) and the placement's numbers, not the placed float64 vertices: those may differ in
     the last ulp between machines (SIMD sin and cos, BLAS kernels), the digest, which keys random
     streams and caches, must not.
 
@@ -151,4 +151,14 @@ def mesh_from_generator(name: str, triangles: int | None, scale: tuple, rotation
     generate = GENERATORS[name]
     vertices, faces = generate() if triangles is None else generate(triangles)
     return placed_mesh(vertices, faces, f"generator {name}", scale, rotation, translation,
-                       made_by=json.dumps(["generator", name, triangles]))
+                       made_by=json.dumps(["generator", name, triangles, _generators_code()]))
+
+
+@lru_cache(maxsize=1)
+def _generators_code() -> str:
+    """A hash of the generators' code (`bssrdf_api/meshes/`): a changed generator is another mesh."""
+    folder = Path(__file__).with_name("meshes")
+    digest = hashlib.sha256()
+    for path in sorted(folder.glob("*.py")):
+        digest.update(path.name.encode() + path.read_bytes())
+    return digest.hexdigest()
