@@ -6,11 +6,11 @@ The run tests are small calibrations where the truth is known. On the analytic c
 `exact` is the truth, an unbiased strategy is not flagged against either reference and axis
 `normal`, biased at the cube's edges (SPEC §3), is flagged against both; on the pleated mesh,
 `normal` is flagged and axis MIS is not. False-positive rate of each "not flagged" assertion (per
-job, bias_p_sidak < 0.01, measured by `python -m tools.converged_calibration --seeds 64` on
-corner, sphere and slab-thin: 0-2% against the converged render, 0-2% against the exact image,
+job, bias_p_sidak < 0.01, measured by `python -m tools.converged_calibration --seeds 200` on
+corner, sphere and slab-thin: 0.5-1% against the converged render, 0.5-1% against the exact image,
 docs/measured/meshes-converged-calibration.txt); the run-level Holm verdict used here is no looser.
 Power: axis `normal` (the named defect, a missing density at faces perpendicular to N) is flagged
-in 64 of 64 seeds on the corner both ways; it is the mutation that fails the "same verdicts" test
+in 200 of 200 seeds on the corner both ways; it is the mutation that fails the "same verdicts" test
 if the converged reference hid a bias. Fixed seeds keep these deterministic.
 """
 
