@@ -16,6 +16,7 @@ if the converged reference hid a bias. Fixed seeds keep these deterministic.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from bssrdf_api.errors import InputError
@@ -84,3 +85,39 @@ def test_a_mesh_scene_is_refused_where_only_analytic_shapes_apply(extra):
     data["groups"][0].update(extra)
     with pytest.raises(InputError, match="'pleat' is a mesh: .* not applicable"):
         parse_suite(data)
+
+
+def test_a_converged_reference_carries_its_variance_to_the_jobs():
+    """The cached converged image holds var.R/G/B (its variance of the mean), which the worker hands
+    to the bias test as the reference's variance."""
+    from bssrdf_api.exr import split_channels
+    from suites.worker import compute_reference
+    ref = parse_suite(_suite("converged", converged_factor=2)).jobs[0].reference
+    outcome = compute_reference(ref, {})
+    assert outcome["status"] == "ok", outcome["error"]
+    mean, var, mask = split_channels(outcome["channels"])
+    assert var is not None and np.all(var[mask] > 0) and np.all(np.isfinite(var[mask]))
+    assert outcome["metadata"]["spp"] == 128 and outcome["metadata"]["strategy"] == "mis-uniform/mis/all"
+
+
+def test_the_references_variance_keeps_a_noisy_reference_from_flagging_unbiased_jobs():
+    """30 seeds of an unbiased job (corner, 12 x 12, 64 spp) against independent unbiased references
+    four times noisier (16 spp): with the reference's variance in the test (what `converged` does) at
+    most 2 are flagged (per job at 1%: P(>= 3 of 30) = 0.3%); without it (the mutation: the test
+    believes the reference exact) the error's variance is 5x the assumed one and at least 3 are
+    (about 25% each: P(<= 2 of 30) = 1%). With these seeds: 0 and 5."""
+    from impl_numpy.render import render
+    from metrics.job import job_metrics_and_maps
+    from reference.profile import parse_profile
+    from reference.strategy import Strategy
+    from bssrdf_api.scene import load_scene
+    scene, profile = load_scene("corner").with_resolution((12, 12)), parse_profile("gaussian:v=0.01")
+    strategy = Strategy.parse("mis-uniform/mis/all")
+    flags = {"carried": 0, "dropped": 0}
+    for seed in range(30):
+        job = render(scene, profile, strategy, 64, 1000 + seed)
+        ref = render(scene, profile, strategy, 16, 2000 + seed)
+        for mode, ref_var in (("carried", ref.var), ("dropped", None)):
+            metrics, _ = job_metrics_and_maps(job, ref.mean, job.mask & ref.mask, ref_var)
+            flags[mode] += metrics["bias_p_sidak"] < 0.01
+    assert flags["carried"] <= 2 and flags["dropped"] >= 3, flags
