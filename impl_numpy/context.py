@@ -3,16 +3,17 @@
 - ``object``: the translucent object alone (probe rays: occluders are not surface);
 - ``shadow``: object and occluders (shadow rays; SPEC §1: V is 0 when an occluder
   or the object blocks the light), or None when nothing can block a light: no
-  occluder and a convex object (a sphere, a box, a half-space, and their meshes),
-  which a ray leaving its lit side (n . w > 0, the only side `irradiance` casts
+  occluder and a convex object (a sphere, a box, a half-space, and their meshes; never a mesh
+  object, which may shadow itself), which a ray leaving its lit side (n . w > 0, the only side `irradiance` casts
   from) never meets again. Occluders keep the object in the scene: Embree's
   float32 answer for a ray within an ulp of an occluder's edge depends on the
   scene around it, and the images stay as they were. With a convex object the
   scene carries the occluders' rectangles, which decide the rays far from their
-  edges (`impl_numpy.irradiance`);
+  edges (`impl_numpy.irradiance`). A mesh object with no occluder casts its shadow rays into its
+  own probe scene (one BVH, not two: a million triangles' is ~160 MB);
 - ``occluders``: occluders alone (is a primary hit hidden behind one?), or None.
 
-All share the local origin (the object's centre, or for the half-space the
+All share the local origin (the object's centre (a mesh object's: its bounding box's), or for the half-space the
 centre of the shading points on its plane). The Embree scenes are remembered
 by mesh (`impl_numpy.tessellation` returns the same mesh for the same shape):
 profiles that share a tessellation share them.
@@ -28,6 +29,7 @@ import numpy as np
 from impl_numpy.embree_scene import RayScene, build_ray_scene, to_local
 from impl_numpy.tessellation import Mesh, object_mesh, rectangle_mesh
 from reference.lobes import BurleyLobe
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.scene import Box, HalfSpace, Sphere
 
 CACHE_SIZE = 4
@@ -47,7 +49,7 @@ class EmbreeContext:
 
     def ray_scenes(self) -> list[RayScene]:
         """The scenes the probe and shadow rays go to (whose `ray_seconds` a render reports)."""
-        return [self.object] + ([self.shadow] if self.shadow is not None else [])
+        return [self.object] + ([self.shadow] if self.shadow not in (None, self.object) else [])
 
     def describe(self) -> dict:
         """What the tessellation is, for the result's `extra`."""
@@ -74,6 +76,8 @@ def local_origin(obj, region_lo, region_hi) -> np.ndarray:
         return obj.center.copy()
     if isinstance(obj, Box):
         return 0.5 * (obj.min + obj.max)
+    if isinstance(obj, MeshObject):
+        return obj.center
     centre = 0.5 * (region_lo + region_hi)
     return np.array([centre[0], centre[1], obj.center[2]])
 
@@ -89,8 +93,9 @@ def build_ray_scenes(scene, mesh: Mesh, origin: np.ndarray) -> tuple[RayScene, R
     """The object, shadow and occluder scenes of `scene` with its object tessellated as `mesh`."""
     occluders = [rectangle_mesh(o.corners) for o in scene.occluders]
     convex = isinstance(scene.object, CONVEX_OBJECTS)
-    if not occluders and convex:
-        return build_ray_scene([mesh], origin), None, None
+    if not occluders:  # a mesh object that may shadow itself: its shadow rays go to the same scene
+        alone = build_ray_scene([mesh], origin)
+        return alone, None if convex else alone, None
     shadow = build_ray_scene([mesh] + occluders, origin)
     if convex:  # only the occluders can block: their rectangles decide the rays away from their edges
         shadow.rectangles = to_local(shadow, np.array([o.corners for o in scene.occluders])).astype(np.float64)

@@ -15,7 +15,11 @@ strategy (or medium) × spp × seed::
     profiles = ["gaussian:v=0.01", "skin"]
     strategies = ["mis-uniform/mis/all", "uniform-disk"]
     spp = [64]                       # or: convergence = { max_spp = 1024 } for spp 1, 2, 4, ..., 1024
-    compare = "exact"                # exact (default) | none
+    compare = "exact"                # exact (default) | converged | none
+    # converged: against a render by a trusted unbiased strategy at a multiple of the job's spp,
+    # computed once and cached, its variance carried into the bias test (for meshes: no exact value)
+    # converged_strategy = "mis-uniform/mis/all"   # (default) on implementation converged_impl = "embree"
+    # converged_factor = 16                        # (default) its spp = factor x the job's spp
 
     [[groups]]
     name = "ground-truth"
@@ -53,17 +57,20 @@ from pathlib import Path
 from reference.profile import parse_profile
 from reference.strategy import NODE_PEERS, POINT_CLOUD, Strategy
 from bssrdf_api.errors import InputError
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.registry import GROUND_TRUTH, implementation, implementation_names
 from suites.jobs import OWN_SAMPLER, Job
 from bssrdf_api.scene import BUILTIN_SCENES, load_scene
 
-BUILTIN_SUITES = ("smoke", "nightly", "stability", "perf", "claims", "calibration", "point-clouds", "cycles")
+BUILTIN_SUITES = ("smoke", "nightly", "stability", "perf", "claims", "calibration", "point-clouds", "cycles", "meshes")
 MAX_RESOLUTION = 8192
 
 _SUITE_KEYS = {"name", "description", "seeds", "resolution", "groups"}
 _GROUP_KEYS = {"name", "scenes", "implementations", "profiles", "media", "strategies", "spp", "convergence",
                "seeds", "resolution", "compare", "reference_spp",
-               "reference_stderr", "params"}
+               "reference_stderr", "params", "converged_strategy", "converged_impl", "converged_factor"}
+CONVERGED_KEYS = ("converged_strategy", "converged_impl", "converged_factor")
+CONVERGED_STRATEGY, CONVERGED_IMPL, CONVERGED_FACTOR = "mis-uniform/mis/all", "embree", 16
 
 
 @dataclass(frozen=True)
@@ -79,11 +86,13 @@ class Suite:
     @property
     def digest(self) -> str:
         """SHA-256 of the suite's name, job keys and the contents of the files they name
-        (scenes, profiles, media): a resumed run must match it, so an edited scene file
+        (scenes and the meshes they name, profiles, media): a resumed run must match it, so an edited scene file
         cannot be mixed into a run started with the old one."""
         files = sorted({src for job in self.jobs for src in (job.scene_src, job.profile_src, job.medium_src)
                         if src and Path(src).is_file()})
         contents = [[f, hashlib.sha256(Path(f).read_bytes()).hexdigest()] for f in files]
+        scenes = sorted({job.scene_src for job in self.jobs if job.scene_src and Path(job.scene_src).is_file()})
+        contents += [[f, load_scene(f).digest] for f in scenes]  # a mesh file's content, beside its scene's
         text = json.dumps([self.name, [job.key for job in self.jobs], contents])
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -201,9 +210,17 @@ def _expand_group(f: "_Fields", g: dict, at: str, seeds, resolution) -> list[Job
             if (renderer is not None or impl == POINT_CLOUD) and renderer != impl:
                 raise f.error(f"{at}strategies[{j}]", f"{st!r} does not run on implementation {impl!r}")
     grid = _param_grid(f, g, at, impls)
-    compare = f.choice(g, "compare", at, ("exact", "none"), "exact")
+    compare = f.choice(g, "compare", at, ("exact", "converged", "none"), "exact")
+    converged = _converged(f, g, at, compare)
+    meshes = [s for s in scenes if isinstance(load_scene(f.located(s)).object, MeshObject)]
+    if meshes and (compare == "exact" or "reference" in impls):
+        what = "compare = \"exact\"" if compare == "exact" else "implementation reference"
+        raise f.error(f"{at}scenes", f"{meshes[0]!r} is a mesh: {what} is not applicable (analytic shapes only); "
+                                     "use compare = \"converged\" and the embree implementation")
     return [Job(impl=impl, scene=s, resolution=resolution, profile=p, strategy=OWN_SAMPLER.get(impl, st), spp=n,
-                seed=seed, compare=compare, impl_params=params, scene_src=f.located(s), profile_src=f.located(p))
+                seed=seed, compare=compare, impl_params=params, scene_src=f.located(s), profile_src=f.located(p),
+                **({} if converged is None else {"reference_spp": converged[2] * n, "reference_strategy": converged[0],
+                                                 "reference_impl": converged[1]}))
             for s in scenes for p in profiles for impl in impls for st in strategies for params in grid
             for n in spp for seed in seeds]
 
@@ -250,6 +267,24 @@ def _param_grid(f: "_Fields", g: dict, at: str, impls) -> list[tuple[tuple[str, 
             except InputError as exc:
                 raise f.error(f"{at}params.{exc.field}", exc.problem) from None
     return grid
+
+
+def _converged(f: "_Fields", g: dict, at: str, compare: str):
+    """``(strategy, implementation, factor)`` of a group's converged reference, or None."""
+    if compare != "converged":
+        for key in CONVERGED_KEYS:
+            if key in g:
+                raise f.error(f"{at}{key}", "applies only to compare = \"converged\"")
+        return None
+    strategy = f.strategy(g.get("converged_strategy", CONVERGED_STRATEGY), f"{at}converged_strategy")
+    trusted = Strategy.parse(strategy)
+    if trusted.biased_by_construction or trusted.baseline or trusted.axis == "normal":
+        raise f.error(f"{at}converged_strategy", f"must be an unbiased strategy (axis MIS), got {strategy!r}")
+    impl = g.get("converged_impl", CONVERGED_IMPL)
+    if impl not in implementation_names():
+        raise f.error(f"{at}converged_impl", f"must be one of {', '.join(implementation_names())}, got {impl!r}")
+    factor = f.integer(g, "converged_factor", at, minimum=2) if "converged_factor" in g else CONVERGED_FACTOR
+    return strategy, impl, factor
 
 
 def _spp_list(f: "_Fields", g: dict, at: str) -> list[int]:
