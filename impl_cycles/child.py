@@ -106,7 +106,7 @@ def build(bpy, job):
     scene.view_settings.exposure, scene.view_settings.gamma = 0.0, 1.0
     scene.render.use_compositing = False
     scene.render.use_sequencer = False
-    scene.render.film_transparent = False
+    scene.render.film_transparent = True  # alpha: the object's coverage (0 or 1 with pixel-centre rays)
 
     geometry = job["object"]
     obj = (_sphere_object(bpy, "object", geometry["sphere"]) if "sphere" in geometry
@@ -168,7 +168,7 @@ def render_all(bpy, scene, job, out_dir: Path):
         seconds.append(time.perf_counter() - start)
         image = bpy.data.images.load(str(path))
         image.colorspace_settings.name = "Non-Color"
-        pixels = np.array(image.pixels[:], dtype=np.float32).reshape(h, w, 4)[::-1, :, :3]
+        pixels = np.array(image.pixels[:], dtype=np.float32).reshape(h, w, 4)[::-1]  # RGBA
         bpy.data.images.remove(image)
         path.unlink()
         np.save(out_dir / f"render-{k}.npy", np.ascontiguousarray(pixels))

@@ -5,7 +5,7 @@ implementations do not import each other): a box is its six faces, two triangles
 is a box whose top face covers the shading points grown by 1.05 Rm_max on every side and 1.05 Rm_max
 deep, so no probe reaches another face; a sphere is Blender's icosphere (`SPHERE_SUBDIVISIONS`,
 vertices on the sphere; its bias is measured in docs/cycles.md); a rectangle occluder is two
-triangles. Directional lights are sun lamps of angle 0 whose strength is the irradiance.
+triangles; a mesh object is its own triangles. Directional lights are sun lamps of angle 0 whose strength is the irradiance.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from bssrdf_api.camera import camera_frame
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.scene import Box, HalfSpace, Scene, Sphere
 
 HALFSPACE_MARGIN = 1.05  # as impl_numpy.tessellation.HALFSPACE_MARGIN
@@ -41,6 +42,8 @@ def object_geometry(obj, rm_max: float, region_lo, region_hi) -> dict:
         lo = [region_lo[0] - margin, region_lo[1] - margin, z - margin]
         hi = [region_hi[0] + margin, region_hi[1] + margin, z]
         return box_triangles(lo, hi)
+    if isinstance(obj, MeshObject):  # a mesh object as it is (bssrdf_api.mesh), flat-shaded like the fast path's
+        return {"vertices": obj.vertices.tolist(), "faces": obj.faces.tolist()}
     if isinstance(obj, Sphere):
         return {"sphere": {"center": [float(c) for c in obj.center], "radius": float(obj.radius),
                            "subdivisions": SPHERE_SUBDIVISIONS}}

@@ -22,8 +22,9 @@ class CyclesFailed(RuntimeError):
 
 
 def run_child(job: dict, blend: str | None = None, export_samples: int = 0) -> tuple[np.ndarray, list[float]]:
-    """Render `job` (impl_cycles.job.scene_job): Cycles' values (renders, H, W, 3) float64 and each render's
-    seconds. With `blend`, the scene is first saved there as a .blend file set to `export_samples`."""
+    """Render `job` (impl_cycles.job.scene_job): Cycles' values and coverage (renders, H, W, 4) float64 (RGB,
+    alpha: the object seen) and each render's seconds. With `blend`, the scene is first saved there as a
+    .blend file set to `export_samples`."""
     with tempfile.TemporaryDirectory(prefix="bssrdf-cycles-") as tmp:
         tmp = Path(tmp)
         (tmp / "job.json").write_text(json.dumps(dict(job, blend=blend, export_samples=export_samples)))

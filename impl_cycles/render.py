@@ -24,6 +24,7 @@ import numpy as np
 from bssrdf_api.batches import BATCHES, batch_counts
 from bssrdf_api.errors import InputError
 from bssrdf_api.files import atomic_write
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.results import PointEstimate, RenderResult
 from bssrdf_api.scene import parse_scene
 from bssrdf_api.rng import rng_for
@@ -61,9 +62,13 @@ def batch_seeds(seed: int, *key) -> list[int]:
 
 
 def _job(scene, material: dict, rm_max: float, seeds, counts, threads=None, sampling_pattern=SAMPLING_PATTERN):
-    """The child's job for `scene`, and the mask of the pixels that see the object."""
-    points, _, mask = primary_hits(scene)
-    seen = points[mask]
+    """The child's job for `scene`, and the mask of the pixels that see the object (None for a mesh object:
+    the reference cannot trace it, so Cycles' own coverage decides, `_mask`)."""
+    if isinstance(scene.object, MeshObject):
+        points, mask = np.zeros((0, 3)), None
+    else:
+        points, _, mask = primary_hits(scene)
+    seen = points[mask] if mask is not None else points
     lo, hi = (seen.min(axis=0), seen.max(axis=0)) if len(seen) else (np.zeros(3), np.zeros(3))
     threads = max(1, int(threads) if threads else (os.cpu_count() or 1))
     return scene_job(scene, material, rm_max, lo, hi, seeds, counts, threads, sampling_pattern), mask
@@ -82,7 +87,10 @@ def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, t
     counts = batch_counts(np.zeros(1, dtype=np.int64), int(spp))[0]
     job, mask = _job(scene, material, rm_max, batch_seeds(seed, scene.digest, *key), counts, threads, sampling_pattern)
     threads = job["threads"]
-    renders, seconds = run_child(job)
+    rgba, seconds = run_child(job)
+    renders = rgba[..., :3]
+    if mask is None:  # a mesh: the pixels whose centre ray Cycles found the object in every render
+        mask = (rgba[..., 3] > 0.5).all(axis=0)
     x = math.pi * renders * mask[None, :, :, None]                       # (B, H, W, 3): L_c(P)
     w = (counts / counts.sum())[:, None, None, None]
     mean = (w * x).sum(axis=0)

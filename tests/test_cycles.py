@@ -141,10 +141,12 @@ def test_without_bpy_cycles_is_refused_with_the_install_command(monkeypatch, tmp
 
 
 def test_the_cycles_burley_spec_is_checked():
-    for bad in ("cycles-burley:color=0.8,radius=1", "cycles-burley:color=0.8,radius=1:0,scale=1",
+    for bad in ("cycles-burley:color=0.8,radius=1,ior=1.4", "cycles-burley:color=0.8,radius=1:0,scale=1",
                 "cycles-burley:color=0,radius=1,scale=1", "cycles-burley:color=a,radius=1,scale=1"):
         with pytest.raises(InputError):
             parse_profile(bad)
+    left_out = parse_profile("cycles-burley:color=0.8,radius=1")   # the node's default Scale, 0.05
+    assert left_out.spec == parse_profile("cycles-burley:color=0.8,radius=1,scale=0.05").spec
     p = parse_profile(COLOURED)
     assert len(p.lobes) == 3 and np.allclose(p.rm, 16 * np.array([1, 0.2, 0.1]) / (4 * math.pi))
     assert np.allclose(p.weights.sum(axis=0), np.array([0.8, 0.5, 1.0]) / 0.9963790093708328)
@@ -222,3 +224,30 @@ def test_a_cycles_job_runs_in_the_worker():
     result = render_job(suite.jobs[0], threads=1)
     check_result("cycles", result, (16, 16))
     assert result.batches.shape == (16, 16, 16, 3)
+
+
+@needs_cycles
+def test_cycles_renders_a_mesh_object_as_our_model_does():
+    """A mesh object (the built-in crease, 16 x 16 px) goes to Cycles as its own triangles and Cycles' alpha
+    gives the pixels that see it: they are the fast path's, and real Cycles and `cycles-5.0` agree as on
+    the slab (image means within 4 standard errors of their difference; under normal errors a false
+    alarm in 6e-5 of channels). Power: a Cycles node of Color 0.7 against the model's 0.8 (12% dark,
+    50 standard errors) fails the same rule."""
+    from impl_numpy.render import render as fast_render
+    from reference.strategy import Strategy
+
+    scene = load_scene("crease").with_resolution((16, 16))
+    spec = "cycles-burley:color=0.8,radius=1,scale=0.1"
+    b = fast_render(scene, parse_profile(spec), Strategy.parse("cycles-5.0"), 512, 3, threads=1)
+
+    def agrees(cycles_spec):
+        a = cycles.render(scene, parse_profile(cycles_spec), None, 256, 3, threads=1)
+        assert (a.mask != b.mask).sum() <= 2, "coverage differs beyond silhouette pixels"
+        mask = a.mask & b.mask
+        means = [r.batches[mask].mean(axis=0) for r in (a, b)]              # (16, 3) image means per batch
+        d = means[0].mean(axis=0) - means[1].mean(axis=0)
+        se = np.sqrt(sum(m.var(axis=0, ddof=1) / len(m) for m in means))
+        return bool(np.all(np.abs(d) < 4 * se))
+
+    assert agrees(spec)
+    assert not agrees("cycles-burley:color=0.7,radius=1,scale=0.1")
