@@ -1,27 +1,39 @@
-"""Hand-written scene files for tests: a unit sphere under one directional light."""
+"""Hand-written scene files for tests: a unit sphere, or a mesh file, under one directional light."""
 
 from __future__ import annotations
 
 
-def sphere_toml(resolution: int = 8, direction=(0.0, 0.0, 1.0), name: str = "hand-written") -> str:
+def scene_toml(object_lines: str, name: str, direction=(0.0, 0.0, 1.0), height: float = 5.0,
+               width: float = 2.4, resolution: int = 8) -> str:
+    """A scene of the ``[object]`` table's lines under one directional light, seen from +z."""
     return f'''
 name = "{name}"
 [object]
-shape = "sphere"
-center = [0.0, 0.0, 0.0]
-radius = 1.0
+{object_lines}
 [[lights]]
 type = "directional"
 direction = [{", ".join(repr(float(x)) for x in direction)}]
 irradiance = [1.0, 1.0, 1.0]
 [camera]
 type = "orthographic"
-origin = [0.0, 0.0, 5.0]
+origin = [0.0, 0.0, {height!r}]
 target = [0.0, 0.0, 0.0]
 up = [0.0, 1.0, 0.0]
-width = 2.4
+width = {width!r}
 resolution = [{resolution}, {resolution}]
 '''
+
+
+def sphere_toml(resolution: int = 8, direction=(0.0, 0.0, 1.0), name: str = "hand-written") -> str:
+    return scene_toml('shape = "sphere"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0', name, direction,
+                      resolution=resolution)
+
+
+def mesh_toml(path: str, name: str = "user", extra: str = "", height: float = 5.0, width: float = 2.4,
+              resolution: int = 16) -> str:
+    """A mesh object read from `path` (``extra``: more ``[object]`` keys), lit and seen from +z."""
+    return scene_toml(f'shape = "mesh"\npath = "{path}"\n{extra}', name, height=height, width=width,
+                      resolution=resolution)
 
 
 def builtin_at_resolution(folder, name: str, pixels: int):
@@ -32,3 +44,4 @@ def builtin_at_resolution(folder, name: str, pixels: int):
     text = resources.files("bssrdf_api").joinpath(f"scenes/{name}.toml").read_text()
     path.write_text(text.replace("resolution = [64, 64]", f"resolution = [{pixels}, {pixels}]"))
     return path
+

@@ -13,29 +13,12 @@ import trimesh
 from bssrdf_api.errors import InputError
 from bssrdf_api.scene import load_scene, parse_scene
 from tests.cli import bench
-
-SCENE = """name = "user"
-[object]
-shape = "mesh"
-path = "{path}"
-{extra}
-[[lights]]
-type = "directional"
-direction = [0.0, 0.0, 1.0]
-irradiance = [1.0, 1.0, 1.0]
-[camera]
-type = "orthographic"
-origin = [0.0, 0.0, 5.0]
-target = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-width = 2.4
-resolution = [16, 16]
-"""
+from tests.scenes import mesh_toml
 
 
 def _write(tmp_path, mesh, name="m.obj", extra="", scene="s.toml"):
     mesh.export(tmp_path / name)
-    (tmp_path / scene).write_text(SCENE.format(path=name, extra=extra))
+    (tmp_path / scene).write_text(mesh_toml(name, extra=extra))
     return tmp_path / scene
 
 
@@ -56,7 +39,7 @@ def test_the_digest_covers_the_content_not_the_path(tmp_path):
     a = load_scene(_write(tmp_path, _ball(), "a.ply"))
     (tmp_path / "sub").mkdir()
     shutil.copy(tmp_path / "a.ply", tmp_path / "sub" / "b.ply")
-    (tmp_path / "sub" / "s.toml").write_text(SCENE.format(path="b.ply", extra=""))
+    (tmp_path / "sub" / "s.toml").write_text(mesh_toml("b.ply"))
     b = load_scene(tmp_path / "sub" / "s.toml")
     assert a.digest == b.digest
     moved = load_scene(_write(tmp_path, _ball(), "a.ply", extra="translation = [0.0, 0.0, 1e-3]", scene="t.toml"))
@@ -166,7 +149,7 @@ def test_a_scenes_mesh_file_travels_with_its_job(tmp_path):
     (tmp_path / "meshes").mkdir()
     (tmp_path / "scenes").mkdir()
     _ball().export(tmp_path / "meshes" / "ball.ply")
-    (tmp_path / "scenes" / "s.toml").write_text(SCENE.format(path="../meshes/ball.ply", extra=""))
+    (tmp_path / "scenes" / "s.toml").write_text(mesh_toml("../meshes/ball.ply"))
     job = Job(impl="embree", scene="s.toml", spp=2, seed=0, profile="gaussian:v=0.01",
               strategy="mis-uniform/mis/all", scene_src=str(tmp_path / "scenes" / "s.toml"))
     inputs = input_files(job)

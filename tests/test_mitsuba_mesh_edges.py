@@ -17,23 +17,8 @@ from impl_mitsuba import edge_safe_mesh
 from impl_mitsuba.ground_truth import render_passes
 from impl_mitsuba.medium import parse_medium
 from impl_mitsuba.variant import choose_variant
+from tests.scenes import mesh_toml
 
-SCENE = """name = "mesh-box"
-[object]
-shape = "mesh"
-path = "box.ply"
-[[lights]]
-type = "directional"
-direction = [0.0, 0.0, 1.0]
-irradiance = [1.0, 1.0, 1.0]
-[camera]
-type = "orthographic"
-origin = [0.0, 0.0, 1.0]
-target = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-width = 1.2
-resolution = [15, 15]
-"""
 Z_BOUND = 3.3  # two-sided normal quantile at 1e-3
 
 
@@ -48,7 +33,7 @@ def _diagonal(tmp_path) -> tuple[float, int]:
     box = trimesh.creation.box(extents=[7.77, 7.77, 3.0])
     box.apply_translation([0.0, 0.0, -1.5])
     box.export(tmp_path / "box.ply")
-    (tmp_path / "s.toml").write_text(SCENE)
+    (tmp_path / "s.toml").write_text(mesh_toml("box.ply", name="mesh-box", height=1.0, width=1.2, resolution=15))
     scene = load_scene(tmp_path / "s.toml")
     variant, _ = choose_variant()
     if variant.startswith("scalar"):
