@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 from metrics.bias import MIN_EFFECTIVE_SAMPLES, SKEWNESS_MAX
 from metrics.job import broken_text
+from reference.strategy import POINT_CLOUD
 
 SKEWED = "skewed"
 INFINITE = "variance not finite"
@@ -79,5 +80,9 @@ def job_verdict(row) -> Verdict:
     if math.isnan(_get(row, "bias")) and not (isinstance(reference, str) and reference):
         return Verdict("not testable", f"not testable: {NO_REFERENCE}", NO_REFERENCE,
                        "compare it with the exact value or a ground truth (a suite's compare)")
+    if row.get("strategy") == POINT_CLOUD:
+        return Verdict("not testable", f"not testable: {NO_VARIANCE}", NO_VARIANCE,
+                       "one point set has no variance of its own: independent point sets (seeds); its error "
+                       "against the exact value is in the claims' point-cloud rows (docs/point-clouds.md)")
     return Verdict("not testable", f"not testable: {NO_VARIANCE}", NO_VARIANCE,
                    "at least 2 spp, or batch means (bssrdf_api.batches), or var.R var.G var.B channels")
