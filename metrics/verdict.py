@@ -17,13 +17,13 @@ from dataclasses import dataclass
 
 from metrics.bias import MIN_EFFECTIVE_SAMPLES, SKEWNESS_MAX
 from metrics.job import broken_text
-from reference.strategy import POINT_CLOUD
 
 SKEWED = "skewed"
 INFINITE = "variance not finite"
 FEW_SAMPLES = "too few effective samples"
 NO_VARIANCE = "no variance"
 NO_REFERENCE = "no reference"
+POINT_CLOUD = "point-cloud"  # the strategy name reference.strategy.POINT_CLOUD (metrics read names as data)
 REASONS = (SKEWED, INFINITE, FEW_SAMPLES, NO_VARIANCE, NO_REFERENCE)
 
 
