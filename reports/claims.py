@@ -29,6 +29,7 @@ from bssrdf_api.rng import rng_for
 from bssrdf_api.scene import Sphere, load_scene
 from reference.lobes import GAUSSIAN_RM_FACTOR, GaussianLobe
 from reference.profile import parse_profile
+from reference.strategy import POINT_CLOUD
 from metrics.uniformity import lit_channels, relative_variance
 from reports import point_cloud_rows
 from suites.store import RUN_ALPHA
@@ -546,9 +547,12 @@ def claim_truncation(results, images) -> Verdict:
 
 
 def tight_sweep(results, images) -> dict[tuple, list[dict]]:
-    """Per (scene, impl, strategy, resolution, spp): every v of a one-Gaussian sweep (default rm_k)."""
+    """Per (scene, impl, strategy, resolution, spp): every v of a one-Gaussian sweep (default rm_k) of disk
+    sampling (the point cloud's sweeps over its spacing are its own rows' data)."""
     out = {}
     for _, row in with_resolution(results).iterrows():
+        if row["strategy"] == POINT_CLOUD:
+            continue
         lobe = one_gaussian(row["profile"])
         if lobe is not None and lobe.rm_k == GAUSSIAN_RM_FACTOR:
             key = (row["scene"], row["impl"], row["strategy"], row["res"], int(row["spp"]))
