@@ -23,7 +23,9 @@ MESHES = ("fin", "crease", "pleat", "bumpy")
 def test_every_strategy_renders_every_mesh(name):
     scene, profile = load_scene(name).with_resolution((8, 8)), parse_profile("skin")
     for strategy in all_strategies() + [Strategy.parse(p) for p in ("pbrt-v3", "cycles-2.8", "appleseed")]:
-        result = render(scene, profile, strategy, 4, 0)
+        # the uniform disk spreads its probes over skin's widest lobe (Rm 9.6 mm, the meshes ~2 mm): at 4 spp
+        # its 256 probes expect ~3 hits and may find none, at 32 spp ~28
+        result = render(scene, profile, strategy, 32 if strategy.baseline else 4, 0)
         seen = result.mask
         assert seen.sum() > 10 and np.all(np.isfinite(result.mean)) and np.all(result.mean[seen] >= 0), strategy.name
         assert result.mean[seen].sum() > 0 and not result.warnings, strategy.name

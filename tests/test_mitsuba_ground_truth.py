@@ -117,8 +117,9 @@ def _wait_for_cpu_seconds(pid, seconds, timeout=120.0):
 
 
 def test_ctrl_c_leaves_no_file(tmp_path):
-    """SIGINT during a long render: exit 130, neither the output nor a cache entry nor a temp file exists."""
+    """SIGINT during a long render: exit 130, neither the output nor a cache entry nor a temp file beside it."""
     out = tmp_path / "out" / "gt.exr"
+    out.parent.mkdir()  # --out names a file in a folder that exists (a missing one is refused, exit 2)
     cache = tmp_path / "cache"
     proc = subprocess.Popen([BENCH, "ground-truth", "--scene", "sphere", "--medium", "sigma_t=20,albedo=0.99",
                              "--spp", "100000", "--out", str(out), "--cache-dir", str(cache)],
@@ -127,7 +128,7 @@ def test_ctrl_c_leaves_no_file(tmp_path):
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
-    assert not out.exists() and not out.parent.exists()
+    assert not out.exists() and not any(out.parent.iterdir())
     assert not cache.exists() or not any(cache.iterdir())
 
 
