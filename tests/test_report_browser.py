@@ -198,7 +198,7 @@ def test_first_look_shows_the_verdicts_figure1_and_the_claims_without_a_paragrap
         if name == "desktop":
             assert top["article.claim"] < height
         line = pg.locator("#verdict-line").inner_text()
-        assert re.fullmatch(r"\d+ jobs · 0 failed · .+ · \d+ not testable", line), line
+        assert re.fullmatch(r"\d+ jobs · 0 failed · .+ · \d+ no bias detected · \d+ not testable( \(.+\))?", line), line
         assert pg.locator("figure.figure1 img").evaluate("e => e.complete && e.naturalWidth > 600")
         assert pg.locator("figure.figure1 figcaption").inner_text().count("[") == 2  # two ratios, intervals
         cards = pg.locator("article.claim")

@@ -11,13 +11,13 @@ from suites.suite import load_suite
 
 
 def test_every_nightly_job_has_its_group():
-    """The nightly suite's jobs map to its nine `[[groups]]`, each job to the first group that
+    """The nightly suite's jobs map to its eleven `[[groups]]`, each job to the first group that
     lists it (as the suite runs it once). Catches: a mapping that loses jobs or counts one twice."""
     groups = suite_groups("nightly")
     assert set(groups) == {job.key for job in load_suite("nightly").jobs}
     assert set(groups.values()) == {"converged", "peers", "reference-check", "convergence", "ground-truth",
                                     "claims-truncation", "claims-tight-kernels", "claims-tight-kernels-reference",
-                                    "calibration"}
+                                    "calibration", "cycles", "meshes"}
     assert suite_groups("a-suite-file.toml") == {}
 
 
