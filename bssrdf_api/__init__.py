@@ -15,5 +15,7 @@ It imports nothing else of the project. Its pieces:
 `API_VERSION` is bumped on any change a plug-in could notice (docs/plugins.md).
 """
 
-API_VERSION = "1.4"  # 1.1: batch means, tail and min_denominator in RenderResult and the EXR; 1.2: m3;
-# 1.3: the stored image's optional `flip` channel (bssrdf_api.exr); 1.4: InputError pickles (field and problem)
+API_VERSION = "1.5"  # 1.1: batch means, tail and min_denominator in RenderResult and the EXR; 1.2: m3;
+# 1.3: the stored image's optional `flip` channel (bssrdf_api.exr); 1.4: InputError pickles (field and problem);
+# 1.5: a scene's object may be a MeshObject (bssrdf_api.mesh), an implementation may take parameters
+# (`check_params`, `render(..., **params)`), profiles may be cycles-burley nodes
