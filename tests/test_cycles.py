@@ -10,7 +10,6 @@ d 2.96 times smaller at Color 0.2) on a Cycles render at 4096 spp is detected wi
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
@@ -18,30 +17,18 @@ import pytest
 
 from bssrdf_api.contract import check_result
 from bssrdf_api.errors import InputError
-from bssrdf_api.scene import load_scene, parse_scene
+from bssrdf_api.scene import load_scene
 from impl_cycles import install
 from impl_cycles import render as cycles
 from metrics import bias
 from reference.cycles_burley import truncated_mass
 from reference.exact import exact_image
 from reference.profile import parse_profile
+from tools.cycles_checks import edited_scene
 
 needs_cycles = pytest.mark.skipif(install.unavailable() is not None, reason=str(install.unavailable()))
 GREY = "cycles-burley:color=0.8,radius=1,scale=1"
 COLOURED = "cycles-burley:color=0.8:0.5:1.0,radius=1:0.2:0.1,scale=1"
-
-
-def _scene(name="plane", occluder_x=None, light=None, occluders=True):
-    data = json.loads(json.dumps(load_scene(name).with_resolution((16, 16)).canonical))
-    if not occluders:
-        data["occluders"] = []
-    for occ in data.get("occluders", []):
-        for corner in occ["corners"]:
-            if occluder_x is not None and corner[0] == 0.0:
-                corner[0] = occluder_x
-    if light is not None:
-        data["lights"][0]["direction"] = list(light)
-    return parse_scene(data)
 
 
 def _p(result, ref, mask):
@@ -58,7 +45,7 @@ def test_a_fully_lit_plane_is_the_colour_in_every_pixel():
     because Cycles' Sobol points split 16 samples 8 / 8 between N and T, B (16 samples per render; with
     one sample per render each render reads 0 or 2 Color). A grey Radius: with coloured radii the
     weights K_c / mean_k K_k vary per sample."""
-    r = cycles.render(_scene(occluders=False), parse_profile(COLOURED.replace("radius=1:0.2:0.1", "radius=0.5")),
+    r = cycles.render(edited_scene(occluders=False), parse_profile(COLOURED.replace("radius=1:0.2:0.1", "radius=0.5")),
                       None, 256, 0, threads=1)
     check_result("cycles", r, (16, 16))
     assert r.mask.all()
@@ -70,7 +57,7 @@ def test_the_shadow_step_is_where_the_exact_image_has_it():
     """A Lambertian control under the plane's occluder moved to x = 0.03 mm (inside pixel column 8, whose
     centre is x = 0.0625): rays through pixel centres give 0 left of the step and A E right of it, in
     every pixel (a ray anywhere in the pixel would read 0.76 A E in column 8; Blender's box filter does)."""
-    r = cycles.render_material(_scene(occluder_x=0.03), {"kind": "diffuse", "color": [0.5, 0.25, 1.0]},
+    r = cycles.render_material(edited_scene(edge_x=0.03), {"kind": "diffuse", "color": [0.5, 0.25, 1.0]},
                                1.0, 16, 0, threads=1)
     x = (np.arange(16) + 0.5) / 16 * 2.0 - 1.0
     want = np.where(x > 0.03, 1.0, 0.0)[None, :, None] * np.array([0.5, 0.25, 1.0])
@@ -81,7 +68,7 @@ def test_the_shadow_step_is_where_the_exact_image_has_it():
 def test_a_lambertian_control_follows_the_cosine_law():
     """A Diffuse BSDF (Color A) under a sun at 60 degrees from the normal reads A E cos(60) = A / 2."""
     light = (math.sin(math.pi / 3), 0.0, math.cos(math.pi / 3))
-    r = cycles.render_material(_scene(light=light, occluders=False), {"kind": "diffuse", "color": [0.5, 0.5, 0.5]},
+    r = cycles.render_material(edited_scene(light=light, occluders=False), {"kind": "diffuse", "color": [0.5, 0.5, 0.5]},
                                1.0, 16, 0, threads=1)
     np.testing.assert_allclose(r.mean, 0.25, rtol=3e-6)
 
@@ -93,7 +80,7 @@ def test_the_mapping_matches_cycles_on_the_plane(spec):
     renders across the plane's shadow step, moved to x = 0.5 so that the image mean depends on the
     profile's width (a step centred in the view gives C/2 for any symmetric profile): no bias detected
     at 1% (1024 spp, 16 renders)."""
-    scene, profile = _scene(occluder_x=0.5), parse_profile(spec)
+    scene, profile = edited_scene(edge_x=0.5), parse_profile(spec)
     r = cycles.render(scene, profile, None, 1024, 3, threads=1)
     ref, mask = exact_image(scene, profile)
     assert _p(r, ref, mask) > 0.01
@@ -104,7 +91,7 @@ def test_mapping_mutation_is_detected():
     """Power: Cycles 2.8's mapping (d = l / s, s = 1.9 - A + 3.5 (A - 0.8)^2 = 2.96 at A = 0.2) against a
     render of Color 0.2 at 4096 spp is detected with p < 1e-4 (at Color 0.8, s = 1.1, the 0.5% it moves the image
     mean is near this size's detection limit: docs/measured/cycles-mapping.md)."""
-    scene = _scene(occluder_x=0.5)
+    scene = edited_scene(edge_x=0.5)
     r = cycles.render(scene, parse_profile("cycles-burley:color=0.2,radius=1,scale=1"), None, 4096, 3, threads=1)
     ref, mask = exact_image(scene, parse_profile(f"burley:d={1.0 / (4.0 * math.pi) / 2.96}"))
     assert _p(r, 0.2 / truncated_mass() * ref, mask) < 1e-4
@@ -115,7 +102,7 @@ def test_the_slab_is_brighter_by_the_radial_density():
     """Through the 0.25 mm slab Cycles is 1.70 x the exact value (grey Radius 1): its disk estimator divides
     radial densities, K(r) / K(rho) with K(r) = 2 pi r R(r), an extra r / rho >= 1 (docs/cycles.md).
     The image-mean ratio is 1.70 within 4 standard errors, and the bias is detected."""
-    scene, profile = _scene("slab"), parse_profile(GREY)
+    scene, profile = edited_scene("slab"), parse_profile(GREY)
     r = cycles.render(scene, profile, None, 256, 5, threads=1)
     ref, mask = exact_image(scene, profile)
     means = r.batches[mask].mean(axis=0)[:, 0] / ref[mask][:, 0].mean()
@@ -126,7 +113,7 @@ def test_the_slab_is_brighter_by_the_radial_density():
 def test_a_profile_cycles_cannot_express_is_refused_by_name():
     for spec in ("gaussian:v=0.01", "skin", "cubic:R=0.3", "burley:d=0.05"):
         with pytest.raises(InputError, match=spec.split(":")[0]):
-            cycles.render(_scene(), parse_profile(spec), None, 16, 0)
+            cycles.render(edited_scene(), parse_profile(spec), None, 16, 0)
 
 
 def test_without_bpy_cycles_is_refused_with_the_install_command(monkeypatch, tmp_path):
@@ -134,7 +121,7 @@ def test_without_bpy_cycles_is_refused_with_the_install_command(monkeypatch, tmp
     install.unavailable.cache_clear()
     try:
         with pytest.raises(InputError, match="pip install --target"):
-            cycles.render(_scene(), parse_profile(GREY), None, 16, 0)
+            cycles.render(edited_scene(), parse_profile(GREY), None, 16, 0)
     finally:
         monkeypatch.undo()
         install.unavailable.cache_clear()
@@ -160,7 +147,7 @@ def test_cycles_and_our_model_of_it_agree_on_the_slab():
     from impl_numpy.render import render as fast_render
     from reference.strategy import Strategy
 
-    scene, profile = _scene("slab"), parse_profile("cycles-burley:color=0.8,radius=1:0.2:0.1,scale=1")
+    scene, profile = edited_scene("slab"), parse_profile("cycles-burley:color=0.8,radius=1:0.2:0.1,scale=1")
     a = cycles.render(scene, profile, None, 512, 7, threads=1)
     b = fast_render(scene, profile, Strategy.parse("cycles-5.0"), 512, 7, threads=1)
     mask = a.mask
@@ -175,7 +162,7 @@ def test_cycles_and_our_model_of_it_agree_on_the_slab():
 @needs_cycles
 def test_estimate_point_is_the_pixel_through_the_point():
     """The point estimate (a 5 x 5 camera whose middle ray hits the point) on a fully lit plane: Color."""
-    est = cycles.estimate_point(_scene(occluders=False), parse_profile("cycles-burley:color=0.6,radius=0.5,scale=1"),
+    est = cycles.estimate_point(edited_scene(occluders=False), parse_profile("cycles-burley:color=0.6,radius=0.5,scale=1"),
                                 None, (0.3, -0.2, 0.0), 256, 0)
     np.testing.assert_allclose(est.value, 0.6, rtol=3e-6)
 
@@ -187,7 +174,7 @@ def test_the_exported_blend_renders_the_scene(tmp_path):
     import subprocess
 
     path = tmp_path / "plane.blend"
-    cycles.export_blend(_scene(occluders=False), parse_profile("cycles-burley:color=0.6,radius=0.5,scale=1"), path, 16)
+    cycles.export_blend(edited_scene(occluders=False), parse_profile("cycles-burley:color=0.6,radius=0.5,scale=1"), path, 16)
     script = (f"import bpy, numpy; bpy.ops.wm.open_mainfile(filepath={str(path)!r}); s = bpy.context.scene; "
               f"s.render.filepath = {str(tmp_path / 'r.exr')!r}; bpy.ops.render.render(write_still=True); "
               f"i = bpy.data.images.load({str(tmp_path / 'r.exr')!r}); "
@@ -230,9 +217,9 @@ def test_a_cycles_job_runs_in_the_worker():
 def test_cycles_renders_a_mesh_object_as_our_model_does():
     """A mesh object (the built-in crease, 16 x 16 px) goes to Cycles as its own triangles and Cycles' alpha
     gives the pixels that see it: they are the fast path's, and real Cycles and `cycles-5.0` agree as on
-    the slab (image means within 4 standard errors of their difference; under normal errors a false
-    alarm in 6e-5 of channels). Power: a Cycles node of Color 0.7 against the model's 0.8 (12% dark,
-    50 standard errors) fails the same rule."""
+    the slab (image means within 4 standard errors of their difference). Null, measured on 16 other seeds
+    (docs/measured/cycles-mesh-null.py): z has sd 1.03, max |z| 1.77, 0 of 16 seeds fail the rule. Power:
+    a Cycles node of Color 0.7 against the model's 0.8 (12% dark, about 50 standard errors) fails it."""
     from impl_numpy.render import render as fast_render
     from reference.strategy import Strategy
 

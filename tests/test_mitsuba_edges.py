@@ -21,7 +21,6 @@ from impl_mitsuba.halfspace import halfspace_box
 from impl_mitsuba.medium import parse_medium
 from impl_mitsuba.variant import choose_variant
 from metrics.sidak import sidak_z
-from metrics.sidak import sidak_z
 
 FAMILY_RATE = 1e-3  # false-positive rate of each test's family of comparisons (Šidák)
 

@@ -21,7 +21,6 @@ import json
 import math
 import sys
 
-import numpy as np
 
 import impl_cycles.render as cycles
 from bssrdf_api.scene import load_scene, parse_scene
@@ -31,19 +30,23 @@ from reference.exact import exact_image
 from reference.profile import parse_profile
 
 
-def plane(edge_x=None, occluders=True):
-    data = json.loads(json.dumps(load_scene("plane").with_resolution((16, 16)).canonical))
+def edited_scene(name="plane", edge_x=None, light=None, occluders=True):
+    """The built-in scene `name` at 16 x 16 px, its occluders' edge at x = 0 moved to `edge_x`, the first
+    light's direction `light`, or no occluders (also tests/test_cycles.py)."""
+    data = json.loads(json.dumps(load_scene(name).with_resolution((16, 16)).canonical))
     if not occluders:
         data["occluders"] = []
     for occ in data.get("occluders", []):
         for corner in occ["corners"]:
             if edge_x is not None and corner[0] == 0.0:
                 corner[0] = edge_x
+    if light is not None:
+        data["lights"][0]["direction"] = list(light)
     return parse_scene(data)
 
 
 def mapping() -> None:
-    scene = plane(edge_x=0.5)
+    scene = edited_scene(edge_x=0.5)
     print("| Color | d = Radius Scale / 4 pi: p | ratio | Cycles 2.8's albedo fit: p | ratio |")
     print("|---|---|---|---|---|")
     for a in (0.2, 0.5, 0.8):
@@ -61,13 +64,13 @@ def filter_offsets() -> None:
     print("| edge - centre (px) | lit share of column 8 |")
     print("|---|---|")
     for eps in (-0.008, -0.004, -0.002, 0.0, 0.002, 0.004, 0.008):
-        r = cycles.render_material(plane(edge_x=0.0625 + eps * 0.125), {"kind": "diffuse", "color": [1, 1, 1]},
+        r = cycles.render_material(edited_scene(edge_x=0.0625 + eps * 0.125), {"kind": "diffuse", "color": [1, 1, 1]},
                                    1.0, 256, 1, threads=1)
         print(f"| {eps:+.3f} | {r.mean[:, 8, 0].mean():.4f} |", flush=True)
 
 
 def plane_per_render() -> None:
-    scene, profile = plane(), parse_profile("cycles-burley:color=0.8,radius=1,scale=1")
+    scene, profile = edited_scene(), parse_profile("cycles-burley:color=0.8,radius=1,scale=1")
     ref, mask = exact_image(scene, profile)
     print("| sampler | samples per render | seed | image mean / exact - 1 | se |")
     print("|---|---|---|---|---|")
