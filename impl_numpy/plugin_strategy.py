@@ -44,7 +44,7 @@ from impl_numpy.multi_hit import probe_hits
 from impl_numpy.primary import shading_points
 from impl_numpy.probes import shading_frames
 from impl_numpy.render import TILE
-from impl_numpy.surface import normal_at
+from reference.surface import surface_normal
 
 HOOK_METHODS = ("sample_probes", "weigh")
 BATCH = 1 << 13  # samples per call of the hook (bounds its temporaries)
@@ -153,7 +153,7 @@ class StrategyImplementation:
         """L_c(P) at a point on the object's surface from `spp` samples."""
         start = time.perf_counter()
         p = np.asarray(point, dtype=np.float64)
-        n = normal_at(scene.object, p)
+        n = surface_normal(scene.object, p)
         ctx = cached_context(scene, profile, p, p)
         rng = rng_for(seed, scene.digest, profile.spec, self.name, strategy.name, "point", *p.tolist())
         stats = {"probe_rays": 0, "zero_pdf_hits": 0}

@@ -25,7 +25,7 @@ from bssrdf_api.batches import BATCHES
 from bssrdf_api.results import PointEstimate, RenderResult
 from bssrdf_api.rng import rng_for
 from bssrdf_api.tail import PER_PIXEL, tail_fields
-from impl_numpy.surface import normal_at
+from reference.surface import surface_normal
 from bssrdf_api.errors import InputError
 
 TILE = 16
@@ -81,7 +81,7 @@ def estimate_point(scene, profile, strategy, point, spp, seed) -> PointEstimate:
     start = time.perf_counter()
     _check(spp, seed)
     p = np.asarray(point, dtype=np.float64)
-    n = normal_at(scene.object, p)
+    n = surface_normal(scene.object, p)
     ctx = cached_context(scene, profile, p, p)
     chunks = list(range(0, spp, CHUNK))
 

@@ -4,22 +4,27 @@ from __future__ import annotations
 
 import numpy as np
 
-from reference.analytic import require_analytic
 from bssrdf_api.errors import InputError
+from bssrdf_api.mesh import MeshObject
+from bssrdf_api.mesh_normal import mesh_normal
 from bssrdf_api.scene import Box, HalfSpace, Sphere
+from reference.analytic import require_analytic
 
 SURFACE_TOLERANCE = 1e-6  # relative to the object's size (issue 2)
 
 
 def surface_normal(obj, point) -> np.ndarray:
-    """The outward unit normal at `point`, which must lie on the surface of `obj`.
+    """The outward unit normal at `point`, which must lie on the surface of `obj` (a mesh object's:
+    the normal of the face it lies on, `bssrdf_api.mesh_normal`).
 
     Raises
     ------
     InputError
         If the point is further than 1e-6 x the object's size from the surface,
-        or lies on an edge of a box, where the normal is undefined.
+        or lies on an edge of a box or a mesh, where the normal is undefined.
     """
+    if isinstance(obj, MeshObject):
+        return mesh_normal(obj, point, SURFACE_TOLERANCE)
     require_analytic(obj)
     p = np.asarray(point, dtype=np.float64)
     if p.shape != (3,) or not np.all(np.isfinite(p)):

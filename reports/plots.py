@@ -193,3 +193,33 @@ def trend_svg(series: list[dict], runs: list[str], ylabel: str) -> Markup:
     ax.set_xticks(ticks, [runs[i][:10] for i in ticks])
     ax.set_xlim(-0.3, max(len(runs) - 1, 1) + 0.3)
     return svg(fig, tips)
+
+
+@styled
+def ratios_svg(categories: list[str], series: list[dict], ylabel: str) -> Markup:
+    """Ratios with ±2 standard-error bars per category (x), one offset column per series, and the line 1.
+
+    Parameters
+    ----------
+    categories : list of str
+        The x labels, in order (repeats are shown once).
+    series : list of dict
+        Each ``{"label", "points"}`` with ``points`` a list of ``(category, ratio, stderr)``.
+    ylabel : str
+        The y axis title.
+    """
+    names = list(dict.fromkeys(categories))
+    fig = figure(2.8)
+    ax = fig.add_subplot(ylabel=ylabel)
+    ax.axhline(1.0, color="0.4", lw=0.8)
+    width = 0.8 / max(len(series), 1)
+    tips = {}
+    for k, s in enumerate(series):
+        pts = [(names.index(c) - 0.4 + width * (k + 0.5), v, e) for c, v, e in s["points"] if math.isfinite(v)]
+        ax.errorbar([p[0] for p in pts], [p[1] for p in pts], yerr=[2 * p[2] for p in pts], fmt="o", ms=3.5,
+                    color=colour(k), label=s["label"], capsize=2, lw=1, gid=f"ratios-{k}")
+        tips[f"ratios-{k}"] = [f"{s['label']} · {c}: {v:.4g} ± {e:.2g}" for c, v, e in s["points"] if math.isfinite(v)]
+    ax.set_xticks(range(len(names)), names)
+    ax.grid(False, axis="x")
+    ax.legend(loc="upper left", fontsize=7, frameon=False)
+    return svg(fig)

@@ -33,6 +33,7 @@ from reports.html.claims import claims_report
 from reports.html.figure1 import figure1_section
 from reports.html.header import header
 from reports.html.context import Group, ReportContext
+from reports.html.cycles import cycles_section
 from reports.html.grid import colour_maps_js, groups, scene_data, scene_html, scene_js, select_rows
 from reports.html.history import history_section
 from reports.html.model_error import model_error_grids
@@ -207,6 +208,7 @@ SECTIONS = [
     ("figure1", "Figure 1 of the talk, from this run", figure1_section),
     ("claims", "Claims of the talk", claims_report),
     ("glance", "At a glance", glance_section),
+    ("cycles", "Blender Cycles against its own profile", cycles_section),
     ("grids", "Comparison grids", grids_section),
     ("tables", "Metrics per scene × strategy", tables_section),
     ("speed", "Speed against error", speed_against_error),

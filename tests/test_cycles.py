@@ -168,6 +168,27 @@ def test_estimate_point_is_the_pixel_through_the_point():
 
 
 @needs_cycles
+def test_a_point_estimate_on_a_mesh_is_our_models():
+    """`estimate --impl cycles --at` on a mesh object (a face centre of the built-in crease): Cycles and the
+    fast path's `cycles-5.0` within 4 standard errors of their difference (a two-sided 6e-5 rate for a
+    normal difference). Power: Color 0.7 against the model's 0.8 is 12% dark, about 10 standard errors."""
+    from impl_numpy.render import estimate_point as fast_estimate
+    from reference.strategy import Strategy
+
+    scene = load_scene("crease")
+    point = scene.object.vertices[scene.object.faces[0]].mean(axis=0)
+    model = fast_estimate(scene, parse_profile("cycles-burley:color=0.8,radius=1,scale=0.1"),
+                          Strategy.parse("cycles-5.0"), point, 4096, 1)
+
+    def agrees(spec):
+        est = cycles.estimate_point(scene, parse_profile(spec), None, point, 1024, 1)
+        return bool(np.all(np.abs(est.value - model.value) < 4 * np.hypot(est.stderr, model.stderr)))
+
+    assert agrees("cycles-burley:color=0.8,radius=1,scale=0.1")
+    assert not agrees("cycles-burley:color=0.7,radius=1,scale=0.1")
+
+
+@needs_cycles
 def test_the_exported_blend_renders_the_scene(tmp_path):
     """`export` writes a .blend that Blender opens and renders as the harness does: Color / pi on the lit
     plane (Cycles' own value, before the harness's pi)."""

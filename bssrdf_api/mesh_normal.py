@@ -1,30 +1,26 @@
-"""The outward normal at a given shading point: on an analytic shape (`reference.surface`), or on
-a mesh object, the normal of the one face the point lies on."""
+"""The outward normal of a mesh object at a point on its surface: the normal of the one face it lies on
+(every implementation that takes a shading point on a mesh, `estimate --at`, uses it)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from bssrdf_api.errors import InputError
-from bssrdf_api.mesh import MeshObject
-from reference.surface import SURFACE_TOLERANCE, surface_normal
 
 
-def normal_at(obj, point) -> np.ndarray:
-    """`reference.surface.surface_normal`, extended to mesh objects.
+def mesh_normal(obj, point, tolerance: float) -> np.ndarray:
+    """The normal of the face of mesh object `obj` that `point` lies on, within `tolerance` x its size.
 
     Raises
     ------
     InputError
-        If the point is further than 1e-6 x the object's size from every face, or lies on an edge
-        or vertex where faces of different normals meet.
+        (field ``--at``) If the point is not three finite numbers, is further than the tolerance from
+        every face, or lies on an edge or vertex where faces of different normals meet.
     """
-    if not isinstance(obj, MeshObject):
-        return surface_normal(obj, point)
     p = np.asarray(point, dtype=np.float64)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InputError("--at", f"must be three finite numbers X,Y,Z, got {point!r}")
-    tol = SURFACE_TOLERANCE * obj.size
+    tol = tolerance * obj.size
     v0, v1, v2 = (obj.vertices[obj.faces[:, i]] for i in range(3))
     near = np.nonzero(np.abs(np.einsum("ij,ij->i", p - v0, obj.normals)) <= tol)[0]
     on = [f for f in near if _in_triangle(p, v0[f], v1[f], v2[f], obj.normals[f], tol)]
