@@ -6,7 +6,8 @@ is finite: a failure, `metrics.job.broken_pixels`), *biased* (the run-level verd
 have seen with 80% power), or *not testable* for one of `REASONS`. A not-testable job says what
 would make it testable: the spp at which its skewness (which falls as 1/sqrt(spp)) would be below
 `SKEWNESS_MAX`, or its effective samples (which grow as spp) would reach `MIN_EFFECTIVE_SAMPLES`,
-or the change of strategy or reference it needs. An image of zero variance against a ground truth
+or the change of strategy or reference it needs. A render that is 0 where the exact image is 0 in
+every pixel (no light within Rm) is *no light*: no sampler can be judged there. An image of zero variance against a ground truth
 is no reason: the reference's variance carries its test (metrics/bias.py). docs/statistics.md.
 """
 
@@ -23,8 +24,9 @@ INFINITE = "variance not finite"
 FEW_SAMPLES = "too few effective samples"
 NO_VARIANCE = "no variance"
 NO_REFERENCE = "no reference"
+NO_LIGHT = "no light"
 POINT_CLOUD = "point-cloud"  # the strategy name reference.strategy.POINT_CLOUD (metrics read names as data)
-REASONS = (SKEWED, INFINITE, FEW_SAMPLES, NO_VARIANCE, NO_REFERENCE)
+REASONS = (SKEWED, INFINITE, FEW_SAMPLES, NO_LIGHT, NO_VARIANCE, NO_REFERENCE)
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,9 @@ def job_verdict(row) -> Verdict:
     if math.isnan(_get(row, "bias_p_sidak")) and skew > SKEWNESS_MAX:
         return Verdict("not testable", f"not testable: {SKEWED} (g = {skew:.2g})", SKEWED,
                        f"{_spp_for(spp, (skew / SKEWNESS_MAX) ** 2)} (g falls as 1/√spp below {SKEWNESS_MAX})")
+    if effective == 0 and _get(row, "bias") == 0 and _get(row, "bias_constant") == 0:
+        return Verdict("not testable", f"not testable: {NO_LIGHT} (the exact image and the render are 0)", NO_LIGHT,
+                       "a wider profile or a thinner object: no light reaches these pixels within Rm")
     if effective < MIN_EFFECTIVE_SAMPLES:
         factor = MIN_EFFECTIVE_SAMPLES / effective if effective > 0 else math.inf
         return Verdict("not testable", f"not testable: {FEW_SAMPLES} ({effective:.2g})", FEW_SAMPLES,

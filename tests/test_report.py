@@ -158,6 +158,7 @@ def test_every_reason_for_not_testable_is_counted_with_its_remedy():
     rows = [dict(base, strategy="skew", bias_skewness=0.2, bias_effective=900.0),
             dict(base, strategy="inf", bias_p_sidak=0.5, variance_finite=0.0),
             dict(base, strategy="few", bias_p_sidak=0.9, bias_detected=0.0, bias_effective=2.5),
+            dict(base, strategy="dark", bias_effective=0.0, bias_constant=0.0),
             dict(base, strategy="noref", bias=float("nan"), exact_path=None),
             dict(base, impl="point-cloud", strategy="point-cloud", spp=1),
             dict(base, strategy="nan", broken_nan=3.0, broken_inf=1.0),
@@ -166,14 +167,15 @@ def test_every_reason_for_not_testable_is_counted_with_its_remedy():
             dict(base, strategy="crash", status="failed")]
     g = glance_row(0, "slab", [pd.Series(r) for r in rows])
     assert g["failed"] == 2 and g["broken"] == ["embree · nan: broken: 3 NaN, 1 Inf pixels"]
-    assert g["biased"] == ["embree · black"] and g["untestable_count"] == 5
-    assert list(g["untestable"]) == ["skewed", "variance not finite", "too few effective samples", "no variance",
-                                     "no reference"]
+    assert g["biased"] == ["embree · black"] and g["untestable_count"] == 6
+    assert list(g["untestable"]) == ["skewed", "variance not finite", "too few effective samples", "no light",
+                                     "no variance", "no reference"]
+    assert "thinner object" in g["untestable"]["no light"][0]
     assert "independent point sets" in g["untestable"]["no variance"][0]
     assert "about 256 spp" in g["untestable"]["skewed"][0] and "about 256 spp" in g["untestable"]["too few effective samples"][0]
     line = " · ".join(item["text"] for item in verdict_line(pd.DataFrame(rows)))
-    for text in ("1 biased", "1 no bias detected", "2 failed (1 broken", "5 not testable", "skewed 1",
-                 "variance not finite 1", "too few effective samples 1", "no variance 1", "no reference 1"):
+    for text in ("1 biased", "1 no bias detected", "2 failed (1 broken", "6 not testable", "skewed 1",
+                 "variance not finite 1", "too few effective samples 1", "no light 1", "no variance 1", "no reference 1"):
         assert text in line, (text, line)
 
 
