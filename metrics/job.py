@@ -213,13 +213,17 @@ def nonfinite_counts(mean: np.ndarray, var: np.ndarray, spp: int) -> tuple[int, 
     return sum(int(np.isnan(a).sum()) for a in arrays), sum(int(np.isinf(a).sum()) for a in arrays)
 
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 def broken_pixels(mean: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> tuple[int, int]:
     """Masked pixels whose estimate is NaN (in any channel) or else infinite where the reference is
-    finite in every channel: a job with any is *broken* (SPEC §6), a failure and never a metric."""
+    finite in every channel: a job with any is *broken* (SPEC §6), a failure and never a metric. A
+    value beyond float32's range counts as infinite: the stored image (float32 EXR) holds it as Inf."""
     mean = np.asarray(mean, dtype=np.float64)
     where = np.asarray(mask, dtype=bool) & np.isfinite(np.asarray(ref, dtype=np.float64)).all(axis=-1)
     nan = where & np.isnan(mean).any(axis=-1)
-    inf = where & ~nan & np.isinf(mean).any(axis=-1)
+    inf = where & ~nan & (np.abs(mean) > FLOAT32_MAX).any(axis=-1)
     return int(nan.sum()), int(inf.sum())
 
 

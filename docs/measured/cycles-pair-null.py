@@ -1,9 +1,9 @@
 """The null rate of the report's test of Cycles against our model (reports/html/cycles.py, `against_model`).
 
-    .venv/bin/python docs/measured/cycles-pair-null.py [--seeds 200] [--cycles-pairs 40]
+    .venv/bin/python docs/measured/cycles-pair-null.py [--seeds 100] [--cycles-pairs 30]
 
 Known nulls, 16 x 16 px, Color 0.8, Radius 1, Scale 1: (a) the fast path's `cycles-5.0` at 256 spp
-against itself at 4096 spp on another seed, on the slab and the sphere; (b) real Cycles at 256 spp
+against itself at 2048 spp on another seed, on the slab and the sphere (the cycles suite's 8x); (b) real Cycles at 256 spp
 against real Cycles at 256 spp on another seed, on the slab (its variance from 16 independent renders).
 Prints the share of p-values below 0.01 and 0.05 and a KS test of their uniformity. Power: a model 2%
 bright (its image x 1.02) against the same pairs.
@@ -43,8 +43,8 @@ def summary(name, p, p_mut):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=200)
-    parser.add_argument("--cycles-pairs", type=int, default=40)
+    parser.add_argument("--seeds", type=int, default=100)
+    parser.add_argument("--cycles-pairs", type=int, default=30)
     args = parser.parse_args(argv)
     model = Strategy.parse("cycles-5.0")
     for name in ("slab", "sphere"):
@@ -52,10 +52,10 @@ def main(argv=None) -> int:
         p, p_mut = [], []
         for seed in range(args.seeds):
             a = images(render(scene, PROFILE, model, 256, seed, threads=1))
-            b = images(render(scene, PROFILE, model, 4096, 10_000 + seed, threads=1))
+            b = images(render(scene, PROFILE, model, 2048, 10_000 + seed, threads=1))
             p.append(against_model(a, 256, b).get("bias_p_sidak", np.nan))
             p_mut.append(against_model(a, 256, scaled(b, 1.02)).get("bias_p_sidak", np.nan))
-        summary(f"fast path cycles-5.0 256 vs 4096 spp, {name}", p, p_mut)
+        summary(f"fast path cycles-5.0 256 vs 2048 spp, {name}", p, p_mut)
     if args.cycles_pairs:
         import impl_cycles.render as cycles
 

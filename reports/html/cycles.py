@@ -56,7 +56,7 @@ class Ratio:
 
 def exact_ratio(images, spp: int) -> Ratio | None:
     """The image mean over the exact value per channel, and its standard error; None without a reference."""
-    if images.ref is None:
+    if images is None or images.ref is None:
         return None
     err = image_error(images.mean, images.var, images.ref, images.mask, spp)
     if err is None:
@@ -73,7 +73,10 @@ def against_model(cycles_images, cycles_spp: int, model_images) -> dict:
 
 
 def pooled(images: list):
-    """The mean of independent renders of one cell (its seeds): mean, variance of the mean, common mask."""
+    """The mean of independent renders of one cell (its seeds): mean, variance of the mean, common mask;
+    None for no render."""
+    if not images:
+        return None
     k = len(images)
     return SimpleNamespace(mean=sum(i.mean for i in images) / k, var=sum(i.var for i in images) / k**2,
                            mask=np.logical_and.reduce([i.mask for i in images]), ref=images[0].ref)
@@ -81,16 +84,25 @@ def pooled(images: list):
 
 def seed_verdicts(jobs: list) -> dict:
     """Over a cell's seeds: ``kind`` (biased when more than half of the tested seeds are; unbiased when
-    fewer; untested when none is tested), ``text`` (counts), and the jobs' verdict cells."""
-    kinds = [job_verdict(j).kind for j in jobs]
+    fewer; untested when none is tested) and ``text`` (the counts; broken seeds named)."""
+    verdicts = [job_verdict(j) for j in jobs]
+    kinds = [v.kind for v in verdicts]
     tested = [k for k in kinds if k in ("biased", "unbiased")]
     biased = tested.count("biased")
     kind = "untested" if not tested else "biased" if 2 * biased > len(tested) else "unbiased"
-    mdb = [float(j.get("bias_mdb_run")) for j in jobs if job_verdict(j).kind == "unbiased"]
+    mdb = [float(j.get("bias_mdb_run")) for j, v in zip(jobs, verdicts) if v.kind == "unbiased"]
     text = f"biased in {biased} of {len(jobs)} seeds" if kind == "biased" else (
         f"no bias in {tested.count('unbiased')} of {len(jobs)} seeds" + (f" (MDB ≤ {max(mdb):.2%})" if mdb else "")
-        if kind == "unbiased" else f"not testable in {len(jobs)} seeds: {job_verdict(jobs[0]).text}")
+        if kind == "unbiased" else f"not testable in {len(jobs)} seeds: {verdicts[0].text}")
+    broken = [v.text for v in verdicts if v.kind == "broken"]
+    if broken:
+        text += f"; {len(broken)} broken ({broken[0]}), left out of the pooled mean"
     return {"kind": kind, "text": text, "cls": {"biased": "bad", "unbiased": "good"}.get(kind, "dim")}
+
+
+def sound(jobs: list) -> list:
+    """The jobs whose image can be pooled: not broken (NaN or Inf pixels)."""
+    return [j for j in jobs if job_verdict(j).kind != "broken"]
 
 
 def cell_jobs(results, scene, profile, seeds) -> dict:
@@ -124,16 +136,18 @@ def cycles_rows(ctx) -> list[dict]:
                                          key=lambda kv: (order.get(kv[0][0], len(order)), kv[0])):
         cell = [j for _, j in cell.sort_values("seed").iterrows()]
         peers = cell_jobs(results, scene, profile, [j["seed"] for j in cell])
-        images = pooled([ctx.images(j) for j in cell])
-        spp = sum(int(j["spp"]) for j in cell)
+        images = pooled([ctx.images(j) for j in sound(cell)])
+        spp = sum(int(j["spp"]) for j in sound(cell))
         row = {"scene": scene, "profile": profile, "spp": int(cell[0]["spp"]), "seeds": len(cell),
                "ratios": {CYCLES: exact_ratio(images, spp)}, "verdicts": {CYCLES: seed_verdicts(cell)},
                "peers": peers, "model_p": math.nan, "model_mdb": math.nan}
         for strategy, peer in peers.items():
-            row["ratios"][strategy] = exact_ratio(pooled([ctx.images(j) for j in peer]), sum(int(j["spp"]) for j in peer))
+            row["ratios"][strategy] = exact_ratio(pooled([ctx.images(j) for j in sound(peer)]),
+                                                  sum(int(j["spp"]) for j in sound(peer)))
             row["verdicts"][strategy] = seed_verdicts(peer)
-        if MODEL in peers:
-            test = against_model(images, spp, pooled([ctx.images(j) for j in peers[MODEL]]))
+        model = pooled([ctx.images(j) for j in sound(peers.get(MODEL, []))])
+        if images is not None and model is not None:
+            test = against_model(images, spp, model)
             row["model_p"], row["model_mdb"] = test.get("bias_p_sidak", math.nan), test.get("bias_mdb", math.nan)
         row["cause"] = cause({k: v["kind"] for k, v in row["verdicts"].items()})
         rows.append(row)
