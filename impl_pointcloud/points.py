@@ -2,7 +2,8 @@
 
 Jensen and Buhler (2002), the first pass: points spread evenly over the surface, each with
 position, normal, area and the irradiance E(x_i) from the scene's lights, with shadow rays
-(`reference.lighting.irradiance`, SPEC §1). The count is known before anything is allocated
+(`reference.lighting.irradiance`, SPEC §1; on a mesh object, which may shadow itself, Embree's
+`impl_pointcloud.mesh_rays`). The count is known before anything is allocated
 (`point_count`), so a point set beyond the memory limit is refused with the count and the
 bytes it would need, and the smallest spacing that fits (`feasible_spacing`).
 """
@@ -17,6 +18,7 @@ from bssrdf_api.errors import InputError
 from bssrdf_api.rng import rng_for
 from bssrdf_api.scene import Scene
 from reference.lighting import irradiance
+from impl_pointcloud.mesh_rays import MeshRays
 from impl_pointcloud.stratify import piece_count, stratify
 
 BYTES_PER_POINT = 80  # position, normal, irradiance (3 float64 each) and area (float64)
@@ -66,9 +68,10 @@ def check_memory(pieces, spacing: float, max_bytes: int) -> int:
     return n
 
 
-def distribute(scene: Scene, pieces, spacing: float, seed: int) -> PointSet:
+def distribute(scene: Scene, pieces, spacing: float, seed: int, rays: MeshRays | None = None) -> PointSet:
     """One point per cell of every piece (`impl_pointcloud.stratify`), seeded by (seed, scene, spacing),
-    with its irradiance. Call `check_memory` first."""
+    with its irradiance: shadow rays through `rays` (a mesh object), else `reference.lighting`. Call
+    `check_memory` first."""
     rng = rng_for(seed, scene.digest, "point-cloud", repr(float(spacing)))
     parts = [stratify(p, spacing, rng) for p in pieces]
     position = np.concatenate([p[0] for p in parts]) if parts else np.zeros((0, 3))
@@ -76,5 +79,6 @@ def distribute(scene: Scene, pieces, spacing: float, seed: int) -> PointSet:
     area = np.concatenate([p[2] for p in parts]) if parts else np.zeros(0)
     e = np.empty((len(area), 3))
     for start in range(0, len(area), CHUNK):
-        e[start:start + CHUNK] = irradiance(scene, position[start:start + CHUNK], normal[start:start + CHUNK])
+        x, n = position[start:start + CHUNK], normal[start:start + CHUNK]
+        e[start:start + CHUNK] = irradiance(scene, x, n) if rays is None else rays.irradiance(x, n)
     return PointSet(position, normal, area, e)

@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from bssrdf_api.errors import InputError
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.results import PointEstimate, RenderResult
 from bssrdf_api.scene import Scene
 from reference.profile import Profile
@@ -25,6 +26,7 @@ from reference.strategy import POINT_CLOUD, Strategy
 from reference.surface import surface_normal
 from impl_pointcloud.exact_sum import exact_sum, kd_tree, tree_bytes
 from impl_pointcloud.hierarchy import hierarchical_sum
+from impl_pointcloud.mesh_rays import MeshRays
 from impl_pointcloud.octree import build_octree
 from impl_pointcloud.params import MAX_BYTES, check_params
 from impl_pointcloud.points import check_memory, distribute
@@ -40,9 +42,10 @@ def _prepass(scene: Scene, profile: Profile, strategy: Strategy, seed: int, para
     p = check_params(params)
     pieces = surface_pieces(scene, profile.rm_max)
     check_memory(pieces, p.spacing, p.max_bytes)  # before anything is allocated
-    points = distribute(scene, pieces, p.spacing, seed)
+    rays = MeshRays(scene) if isinstance(scene.object, MeshObject) else None  # Embree: a mesh's shadows and view
+    points = distribute(scene, pieces, p.spacing, seed, rays)
     index = build_octree(points) if p.epsilon > 0 and len(points) else kd_tree(points)
-    return p, points, index
+    return p, points, index, rays
 
 
 def _evaluate(p, points, index, profile: Profile, shading: np.ndarray) -> tuple[np.ndarray, int]:
@@ -64,10 +67,10 @@ def render(scene: Scene, profile: Profile, strategy: Strategy, spp: int, seed: i
            threads=None, spacing=None, epsilon=0.0, max_bytes=MAX_BYTES) -> RenderResult:
     """The camera's image by the point cloud; `spp` is recorded, not used (there are no samples)."""
     start, cpu = time.perf_counter(), time.process_time()
-    p, points, index = _prepass(scene, profile, strategy, seed,
-                                {"spacing": spacing, "epsilon": epsilon, "max_bytes": max_bytes})
+    p, points, index, rays = _prepass(scene, profile, strategy, seed,
+                                      {"spacing": spacing, "epsilon": epsilon, "max_bytes": max_bytes})
     prepass = time.perf_counter() - start
-    shading, _, mask = primary_hits(scene)
+    shading, _, mask = primary_hits(scene) if rays is None else rays.primary_hits()
     values, accepted = _evaluate(p, points, index, profile, shading[mask])
     mean = np.zeros(mask.shape + (3,))
     mean[mask] = values
@@ -85,8 +88,8 @@ def estimate_point(scene: Scene, profile: Profile, strategy: Strategy, point, sp
     start = time.perf_counter()
     x = np.asarray(point, dtype=np.float64)
     surface_normal(scene.object, x)  # on the surface, or an InputError
-    p, points, index = _prepass(scene, profile, strategy, seed,
-                                {"spacing": spacing, "epsilon": epsilon, "max_bytes": max_bytes})
+    p, points, index, _ = _prepass(scene, profile, strategy, seed,
+                                   {"spacing": spacing, "epsilon": epsilon, "max_bytes": max_bytes})
     value, _ = _evaluate(p, points, index, profile, x[None])
     return PointEstimate(value=value[0], stderr=np.zeros(3), samples=len(points),
                          seconds=time.perf_counter() - start, probe_rays=0)

@@ -8,6 +8,7 @@ sum sum_i f(x_i) A_i an unbiased estimate of the integral of f over the piece, w
 error that has a closed form for smooth f (docs/point-clouds.md): on a plane the
 relative RMS error of a Gaussian of variance v is (spacing² / v) / sqrt(24 π).
 
+A mesh's triangles are stratified along a Morton curve (`impl_pointcloud.stratify_mesh`).
 `piece_count` gives the number of points before anything is allocated.
 """
 
@@ -15,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from impl_pointcloud.surface import Parallelogram, SphereSurface
+from impl_pointcloud.stratify_mesh import mesh_count, stratify_mesh
+from impl_pointcloud.surface import Parallelogram, SphereSurface, TriangleSurface
 
 
 def _grid(piece: Parallelogram, spacing: float) -> tuple[int, int]:
@@ -38,6 +40,8 @@ def piece_count(piece, spacing: float) -> int:
     if isinstance(piece, Parallelogram):
         nu, nv = _grid(piece, spacing)
         return nu * nv
+    if isinstance(piece, TriangleSurface):
+        return mesh_count(piece.area, spacing)
     return int(_rows(piece, spacing)[1].sum())
 
 
@@ -51,6 +55,8 @@ def stratify(piece, spacing: float, rng: np.random.Generator) -> tuple[np.ndarra
         pos = piece.origin + a[:, None] * piece.u + b[:, None] * piece.v
         normal = np.broadcast_to(piece.normal, pos.shape).copy()
         return pos, normal, np.full(len(pos), piece.area / (nu * nv))
+    if isinstance(piece, TriangleSurface):
+        return stratify_mesh(piece.triangles, piece.normals, spacing, rng)
     z_edges, cells = _rows(piece, spacing)
     row = np.repeat(np.arange(len(cells)), cells)
     cell = np.arange(len(row)) - np.repeat(np.cumsum(cells) - cells, cells)

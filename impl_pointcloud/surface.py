@@ -4,17 +4,19 @@
 parallelograms, a sphere one `SphereSurface`, the half-space the part of its plane
 within `reach` of what the camera sees (the plane has no end; a renderer would cover
 the object it was given, and the harness's half-space is "a box no larger than the
-profile and the view require", SPEC §5). A triangle mesh plugs in here as one more
-kind of piece with its own stratification (`impl_pointcloud.stratify`).
+profile and the view require", SPEC §5), a mesh object its triangles (`TriangleSurface`,
+stratified by `impl_pointcloud.stratify_mesh`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from bssrdf_api.errors import InputError
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.scene import Box, HalfSpace, Scene, Sphere
 from reference.render import primary_hits
 
@@ -41,6 +43,19 @@ class SphereSurface:
     @property
     def area(self) -> float:
         return 4 * np.pi * self.radius**2
+
+
+@dataclass(frozen=True, eq=False)
+class TriangleSurface:
+    """A closed triangle mesh: its faces' corners (F, 3, 3) and unit outward normals (F, 3)."""
+
+    triangles: np.ndarray
+    normals: np.ndarray
+
+    @cached_property
+    def area(self) -> float:
+        t = self.triangles
+        return float(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum())
 
 
 def _box_faces(box: Box) -> list[Parallelogram]:
@@ -88,4 +103,6 @@ def surface_pieces(scene: Scene, reach: float) -> list:
         return [SphereSurface(np.asarray(obj.center, dtype=np.float64), float(obj.radius))]
     if isinstance(obj, HalfSpace):
         return _plane_patch(scene, obj, reach)
+    if isinstance(obj, MeshObject):
+        return [TriangleSurface(obj.triangles(), obj.normals)]
     raise InputError("scene", f"point-cloud cannot spread points over a {type(obj).__name__} yet")
