@@ -39,6 +39,7 @@ METRIC_NAMES = ("variance_mean", "bias", "bias_ci_low", "bias_ci_high", "bias_st
                 "bias_constant", "bias_test_joint", "bias_test_rank", "bias_test_dof", "broken_nan", "broken_inf",
                 "variance_finite", "tail_index",
                 "tail_index_low", "tail_index_high", "max_sample_ratio", "min_denominator", "rmse", "relmse",
+                "relative_error", "reference_noise",
                 "ssim", "flip", "ttuv", "seconds", "probe_rays_per_s", "nan_count", "inf_count") \
     + UNIFORMITY_NAMES + TIMING_NAMES + FOOTPRINT_NAMES
 
@@ -148,6 +149,23 @@ def relmse(mean: np.ndarray, ref: np.ndarray, mask: np.ndarray, epsilon: float =
     """Relative MSE, mean of ``(img - ref)^2 / (ref^2 + epsilon)`` (SPEC §6, epsilon = 1e-2)."""
     img, r = _masked(mean, mask), _masked(ref, mask)
     return float(np.mean((img - r) ** 2 / (r**2 + epsilon))) if r.size else math.nan
+
+
+def relative_error(mean: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> float:
+    """The image's relative RMS error ``sqrt(Σ (img - ref)² / Σ ref²)`` over the masked pixel-channels
+    (the point cloud's error, docs/point-clouds.md); NaN for a black reference."""
+    d, r = _masked(mean, mask) - _masked(ref, mask), _masked(ref, mask)
+    scale = float((r**2).sum())
+    return float(np.sqrt((d**2).sum() / scale)) if scale > 0 else math.nan
+
+
+def reference_noise(ref: np.ndarray, ref_var: np.ndarray | None, mask: np.ndarray) -> float:
+    """A noisy reference's own relative RMS error ``sqrt(Σ ref_var / Σ ref²)``, the part of
+    `relative_error` its noise adds in quadrature; 0 for an exact reference."""
+    if ref_var is None:
+        return 0.0
+    scale = float((_masked(ref, mask) ** 2).sum())
+    return float(np.sqrt(_masked(ref_var, mask).sum() / scale)) if scale > 0 else math.nan
 
 
 def tonemap(img: np.ndarray, white: float) -> np.ndarray:
@@ -283,6 +301,8 @@ def job_metrics_and_maps(result, reference_mean: np.ndarray | None, mask: np.nda
         out.update(bias_metrics(result, reference_mean, mask, reference_var, out["variance_finite"]))
         error = flip_map(result.mean, reference_mean, mask)
         out.update(rmse=rmse(result.mean, reference_mean, mask), relmse=relmse(result.mean, reference_mean, mask),
+                   relative_error=relative_error(result.mean, reference_mean, mask),
+                   reference_noise=reference_noise(reference_mean, reference_var, mask),
                    ssim=ssim(result.mean, reference_mean, mask), flip=map_mean(error, mask))
         if error is not None:
             maps["flip"] = np.where(np.asarray(mask, dtype=bool), error, 0.0)

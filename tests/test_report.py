@@ -159,7 +159,9 @@ def test_every_reason_for_not_testable_is_counted_with_its_remedy():
             dict(base, strategy="inf", bias_p_sidak=0.5, variance_finite=0.0),
             dict(base, strategy="few", bias_p_sidak=0.9, bias_detected=0.0, bias_effective=2.5),
             dict(base, strategy="noref", bias=float("nan"), exact_path=None),
-            dict(base, impl="point-cloud", strategy="point-cloud", spp=1),
+            dict(base, strategy="one", spp=1),
+            dict(base, impl="point-cloud", strategy="point-cloud", spp=1, relative_error=0.0344,
+                 exact_path="cache/exact/x.exr", params={"spacing": 0.04, "epsilon": 0.0}),
             dict(base, strategy="nan", broken_nan=3.0, broken_inf=1.0),
             dict(base, strategy="black", bias_p_sidak=1e-44, bias_detected=1.0, bias_constant=480.0, bias_effective=0.0),
             dict(base, strategy="fine", bias_p_sidak=0.4, bias_detected=0.0, bias_mdb_run=0.02, bias_effective=1e4),
@@ -169,10 +171,10 @@ def test_every_reason_for_not_testable_is_counted_with_its_remedy():
     assert g["biased"] == ["embree · black"] and g["untestable_count"] == 5
     assert list(g["untestable"]) == ["skewed", "variance not finite", "too few effective samples", "no variance",
                                      "no reference"]
-    assert "independent point sets" in g["untestable"]["no variance"][0]
+    assert "at least 2 spp" in g["untestable"]["no variance"][0]
     assert "about 256 spp" in g["untestable"]["skewed"][0] and "about 256 spp" in g["untestable"]["too few effective samples"][0]
     line = " · ".join(item["text"] for item in verdict_line(pd.DataFrame(rows)))
-    for text in ("1 biased", "1 no bias detected", "2 failed (1 broken", "5 not testable", "skewed 1",
+    for text in ("2 biased, all known biases", "1 no bias detected", "2 failed (1 broken", "5 not testable", "skewed 1",
                  "variance not finite 1", "too few effective samples 1", "no variance 1", "no reference 1"):
         assert text in line, (text, line)
 
