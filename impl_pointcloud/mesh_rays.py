@@ -18,12 +18,14 @@ from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
 
 from bssrdf_api.camera import orthographic_rays
+from bssrdf_api.errors import InputError
 from bssrdf_api.mesh import MeshObject
 from bssrdf_api.scene import Scene
 
 OFFSET_ULPS = 64     # shadow-ray origins this many float32 ulps of the extent off the surface
 FAR = 1e30
 CHUNK = 1 << 16      # rays per Embree call
+SURFACE_TOLERANCE = 1e-6  # a point this far from the mesh (x its size) is on it (as SPEC §5's analytic shapes)
 
 
 def _embree(vertices: np.ndarray, faces: np.ndarray, origin: np.ndarray):
@@ -32,6 +34,22 @@ def _embree(vertices: np.ndarray, faces: np.ndarray, origin: np.ndarray):
     TriangleMesh(scene, np.ascontiguousarray(vertices - origin, dtype=np.float32),
                  np.ascontiguousarray(faces, dtype=np.int32))
     return scene
+
+
+def check_on_mesh(mesh: MeshObject, point: np.ndarray) -> None:
+    """An `InputError` unless `point` lies on a face of `mesh` (within `SURFACE_TOLERANCE` x its size)."""
+    tol = SURFACE_TOLERANCE * mesh.size
+    t = mesh.triangles()
+    e1, e2, d = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0], point - t[:, 0]
+    height = np.einsum("ij,ij->i", d, mesh.normals)
+    g11, g12, g22 = (np.einsum("ij,ij->i", a, b) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
+    d1, d2 = np.einsum("ij,ij->i", d, e1), np.einsum("ij,ij->i", d, e2)
+    det = g11 * g22 - g12**2
+    a, b = (g22 * d1 - g12 * d2) / det, (g11 * d2 - g12 * d1) / det  # barycentrics of the projection
+    slack = tol / np.sqrt(np.minimum(g11, g22))
+    inside = (a >= -slack) & (b >= -slack) & (a + b <= 1 + slack) & (np.abs(height) <= tol)
+    if not inside.any():
+        raise InputError("--at", f"{point.tolist()} is not on the mesh's surface (tolerance {tol:.3g} mm)")
 
 
 def _occluder_triangles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:

@@ -26,7 +26,7 @@ from reference.strategy import POINT_CLOUD, Strategy
 from reference.surface import surface_normal
 from impl_pointcloud.exact_sum import exact_sum, kd_tree, tree_bytes
 from impl_pointcloud.hierarchy import hierarchical_sum
-from impl_pointcloud.mesh_rays import MeshRays
+from impl_pointcloud.mesh_rays import MeshRays, check_on_mesh
 from impl_pointcloud.octree import build_octree
 from impl_pointcloud.params import MAX_BYTES, check_params
 from impl_pointcloud.points import check_memory, distribute
@@ -87,7 +87,10 @@ def estimate_point(scene: Scene, profile: Profile, strategy: Strategy, point, sp
     """L_c at one point of the object's surface by the point cloud (standard error 0: deterministic)."""
     start = time.perf_counter()
     x = np.asarray(point, dtype=np.float64)
-    surface_normal(scene.object, x)  # on the surface, or an InputError
+    if isinstance(scene.object, MeshObject):  # on the surface, or an InputError
+        check_on_mesh(scene.object, x)
+    else:
+        surface_normal(scene.object, x)
     p, points, index, _ = _prepass(scene, profile, strategy, seed,
                                    {"spacing": spacing, "epsilon": epsilon, "max_bytes": max_bytes})
     value, _ = _evaluate(p, points, index, profile, x[None])

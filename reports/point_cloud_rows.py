@@ -87,13 +87,21 @@ def at_error(points: list[dict], error: float, key: str = "spacing") -> dict | N
     return None
 
 
+def _noisy_reference(row) -> bool:
+    """Compared with a converged render or a ground truth (``cache/converged/...``), not the exact image:
+    a mesh's point cloud, which the claims' rows leave out (their error is against the exact value)."""
+    parts = str(row.get("exact_path") or "").split("/")
+    return len(parts) > 2 and parts[1] in ("converged", "ground-truth")
+
+
 def sweeps(results, images) -> dict[tuple, dict]:
     """Per (scene, v, resolution): ``points`` (the point cloud's ok jobs, ε = 0), ``refused`` (its jobs
-    refused for memory: spacing, count, bytes) and ``disk`` (the disk method's ok jobs)."""
+    refused for memory: spacing, count, bytes) and ``disk`` (the disk method's ok jobs), all against the
+    exact image."""
     out: dict[tuple, dict] = {}
     for _, row in results.iterrows():
         v = gaussian_v(row["profile"])
-        if v is None:
+        if v is None or _noisy_reference(row):
             continue
         key = (row["scene"], v, _res(row))
         entry = out.setdefault(key, {"points": [], "refused": [], "disk": []})

@@ -142,3 +142,18 @@ def test_every_point_cloud_image_is_biased_by_construction_with_its_error(tmp_pa
         else:
             excess = np.sqrt(r["relative_error"] ** 2 - r["reference_noise"] ** 2)
             assert r["reference_noise"] > 0 and f"{excess:.2%} against the converged render (its noise of" in v.text
+
+
+def test_one_point_on_a_mesh_is_the_images_pixel(crease):
+    """`estimate_point` at a pixel's shading point gives that pixel of the image (the same point set); a point
+    off the mesh is an `InputError`."""
+    from bssrdf_api.errors import InputError
+
+    scene, profile, ref = crease
+    image = pc.render(scene, profile, POINT_CLOUD, 1, 0, spacing=0.04)
+    points, _, mask = MeshRays(scene).primary_hits()
+    i, j = np.argwhere(mask)[len(np.argwhere(mask)) // 2]
+    one = pc.estimate_point(scene, profile, POINT_CLOUD, points[i, j], 1, 0, spacing=0.04)
+    np.testing.assert_allclose(one.value, image.mean[i, j], rtol=1e-12)
+    with pytest.raises(InputError, match="not on the mesh"):
+        pc.estimate_point(scene, profile, POINT_CLOUD, points[i, j] * 1.01, 1, 0, spacing=0.04)

@@ -3,6 +3,7 @@
     python -m tools.pointcloud_error discretisation [--resolution 16] [--seeds 4]
     python -m tools.pointcloud_error hierarchy [--resolution 16]
     python -m tools.pointcloud_error step [--resolution 16] [--seeds 4]
+    python -m tools.pointcloud_error mesh [--resolution 32] [--seeds 4] [--spp 65536]
 
 ``discretisation``: the exact sum's relative RMS error over the image (against the exact
 image, SPEC §4) as the spacing s falls, per scene, at s/√v = 1.6 ... 0.1 for one Gaussian
@@ -12,6 +13,9 @@ plane. ``hierarchy``: the octree's extra error over the exact sum of the same po
 against ε: its relative RMS and largest pixel error (÷ ε), the nodes that stood for
 their points and the evaluation's CPU seconds against the exact sum's. ``step``: the exact
 sum's error within Rm of the shadow step at x = 0 against the rest of the image (plane, slabs).
+``mesh``: the exact sum on the crease and the bumpy ball against the fast path's converged image
+(mis-uniform/mis/all at ``--spp``, no exact value for a mesh): the relative RMS error less the
+converged image's own noise in quadrature (RMS over seeds), and the image mean's relative error.
 """
 
 from __future__ import annotations
@@ -124,12 +128,51 @@ def hierarchy(resolution: int) -> None:
                   f"{nodes / len(shading):<12.0f} {t_h:.3f} ({t_exact:.3f})")
 
 
+def mesh(resolution: int, seeds: int, spp: int) -> None:
+    """The point cloud on meshes against the fast path's converged image (the discretisation error alone)."""
+    from impl_numpy.render import render as fast_render
+    from impl_pointcloud.render import render as pc_render
+    from reference.strategy import Strategy
+
+    v = 0.01
+    print(f"# exact sum on meshes against mis-uniform/mis/all at {spp} spp ({resolution}x{resolution}, v = {v}): "
+          f"relative RMS error less the reference's noise, RMS over {seeds} seeds; mean: the image mean's "
+          "relative error, largest over the seeds")
+    print("scene     ref noise " + "".join(f"  s/√v={r:<5g}" for r in RATIOS) + "  slope  points at 0.1  mean at 0.1")
+    for name in ("crease", "bumpy"):
+        scene, profile = load_scene(name).with_resolution((resolution, resolution)), parse_profile(f"gaussian:v={v:g}")
+        ref = fast_render(scene, profile, Strategy.parse("mis-uniform/mis/all"), spp, 0)
+        m = ref.mask
+        level = (ref.mean[m] ** 2).sum()
+        noise2 = ref.var[m].sum() / level
+        errs, count, means = [], 0, []
+        for ratio in RATIOS:
+            e2 = []
+            for seed in range(seeds):
+                r = pc_render(scene, profile, Strategy.parse("point-cloud"), 1, seed, spacing=ratio * np.sqrt(v))
+                d = (r.mean - ref.mean)[m]
+                e2.append((d**2).sum() / level - noise2)
+                count, mean = r.extra["point_count"], d.sum() / ref.mean[m].sum()
+                if ratio == RATIOS[-1]:
+                    means.append(abs(mean))
+            errs.append(float(np.sqrt(max(np.mean(e2), 0.0))))
+        pos = np.array(errs) > 0
+        slope = stats.theilslopes(np.log(np.array(errs)[pos]), np.log(np.array(RATIOS)[pos]))[0]
+        print(f"{name:<9} {np.sqrt(noise2):<9.3g}" + "".join(f"  {x:<10.3g}" for x in errs)
+              + f"  {slope:5.2f}  {count:<13,}  {max(means):.2g}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", choices=("discretisation", "hierarchy", "step"))
-    parser.add_argument("--resolution", type=int, default=16)
+    parser.add_argument("what", choices=("discretisation", "hierarchy", "step", "mesh"))
+    parser.add_argument("--resolution", type=int, default=None, help="16; 32 for mesh")
     parser.add_argument("--seeds", type=int, default=4)
+    parser.add_argument("--spp", type=int, default=65536, help="the converged image's spp (mesh)")
     args = parser.parse_args()
+    if args.what == "mesh":
+        mesh(args.resolution or 32, args.seeds, args.spp)
+        return
+    args.resolution = args.resolution or 16
     if args.what == "hierarchy":
         hierarchy(args.resolution)
     else:
