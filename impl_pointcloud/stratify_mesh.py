@@ -12,7 +12,9 @@ Chiu; pbrt-v4 ``SampleUniformTriangle``). Each point stands for ``A_i = A / N``.
 lies in exactly one stratum, where its density is N / A: the sum ``Σ f(x_i) A_i`` is an unbiased
 estimate of ``∫ f dA`` for every seed's point set, as on the analytic shapes
 (`impl_pointcloud.stratify`). The curve is local, so a stratum is a compact patch about a spacing
-across (a few pieces, or part of one) and its error falls with the spacing as theirs does.
+across (a few pieces, or part of one) and its error falls with the spacing (docs/point-clouds.md).
+At fine spacings there are 1.7-2 pieces per point (72 bytes each, freed before the irradiance);
+at coarse ones the faces themselves.
 """
 
 from __future__ import annotations

@@ -157,3 +157,36 @@ def test_one_point_on_a_mesh_is_the_images_pixel(crease):
     np.testing.assert_allclose(one.value, image.mean[i, j], rtol=1e-12)
     with pytest.raises(InputError, match="not on the mesh"):
         pc.estimate_point(scene, profile, POINT_CLOUD, points[i, j] * 1.01, 1, 0, spacing=0.04)
+
+
+@pytest.mark.parametrize("row, text", [
+    ({"relative_error": 0.0344, "reference_noise": 0.0, "exact_path": "cache/exact/a.exr"},
+     "biased by construction: error 3.44% against the exact value (spacing 0.04 mm, ε 0.2)"),
+    ({"relative_error": 0.05, "reference_noise": 0.03, "exact_path": "cache/converged/a.exr"},
+     "biased by construction: error 4.00% against the converged render (its noise of 3.00% taken out; "
+     "spacing 0.04 mm, ε 0.2)"),
+    ({"relative_error": 0.02, "reference_noise": 0.03, "exact_path": "cache/converged/a.exr"},
+     "biased by construction: error within the noise (3.00%) of the converged render (spacing 0.04 mm, ε 0.2)"),
+    ({"exact_path": "cache/exact/a.exr"}, "biased by construction (spacing 0.04 mm, ε 0.2)")])
+def test_the_point_cloud_verdict_names_its_error_spacing_and_epsilon(row, text):
+    """The verdict's text from the store's columns (params as the store's JSON text); a point-cloud job
+    without a reference stays "not testable: no reference"."""
+    base = {"status": "ok", "impl": "point-cloud", "strategy": "point-cloud", "spp": 1,
+            "params": json.dumps({"spacing": 0.04, "epsilon": 0.2})}
+    v = job_verdict({**base, **row})
+    assert (v.kind, v.text) == ("biased", text)
+    assert job_verdict({**base, "bias": float("nan")}).text == "not testable: no reference"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--param", "spacing=0"], "spacing: must be > 0"),
+    (["--param", "spacing=0.04", "--param", "epsilon=-1"], "epsilon: must lie in"),
+    (["--param", "spacing=1e-5"], "420,637,672,677 points = ")])
+def test_bad_parameters_on_a_mesh_one_line_exit_2(tmp_path, args, message):
+    """Bad parameters on a mesh scene, a point set beyond memory (counted from the crease's area) among them."""
+    from tests.cli import bench
+
+    done = bench("render", "--scene", "crease", "--impl", "point-cloud", "--strategy", "point-cloud", *args,
+                 "--out", tmp_path / "x.exr")
+    assert done.returncode == 2 and message in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "x.exr").exists()
