@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from impl_pointcloud.surface import triangle_areas
+
 SPLIT = 2.0      # pieces are halved until their longest edge is at most SPLIT x spacing
 MORTON_BITS = 21  # per axis: 63-bit codes
 
@@ -69,14 +71,15 @@ def morton_order(points: np.ndarray) -> np.ndarray:
 def stratify_mesh(triangles: np.ndarray, normals: np.ndarray, spacing: float, rng: np.random.Generator):
     """Positions (N, 3), outward normals (N, 3) and areas (N,) of `mesh_count` points over the triangles
     (F, 3, 3) with unit normals (F, 3)."""
-    corners, face = _bisect(np.asarray(triangles, dtype=np.float64), np.arange(len(triangles)), SPLIT * spacing)
+    triangles = np.asarray(triangles, dtype=np.float64)
+    total = float(triangle_areas(triangles).sum())  # as `TriangleSurface.area`: the count `check_memory` saw
+    n = mesh_count(total, spacing)
+    corners, face = _bisect(triangles, np.arange(len(triangles)), SPLIT * spacing)
     order = morton_order(corners.mean(axis=1))
     corners, face = corners[order], face[order]
-    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
-    end = np.cumsum(area)
-    total = float(end[-1])
-    n = mesh_count(total, spacing)
-    u = (np.arange(n) + rng.random(n)) * (total / n)
+    area = triangle_areas(corners)
+    end = np.cumsum(area)  # ends at `total` to rounding
+    u = (np.arange(n) + rng.random(n)) * (float(end[-1]) / n)
     piece = np.minimum(np.searchsorted(end, u, side="right"), len(area) - 1)
     t = np.clip((u - (end[piece] - area[piece])) / area[piece], 0.0, 1.0)
     xi, root = rng.random(n), np.sqrt(t)

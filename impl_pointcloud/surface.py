@@ -45,6 +45,12 @@ class SphereSurface:
         return 4 * np.pi * self.radius**2
 
 
+def triangle_areas(triangles: np.ndarray) -> np.ndarray:
+    """The areas (F,) of triangles given by their corners (F, 3, 3)."""
+    t = triangles
+    return 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+
+
 @dataclass(frozen=True, eq=False)
 class TriangleSurface:
     """A closed triangle mesh: its faces' corners (F, 3, 3) and unit outward normals (F, 3)."""
@@ -54,8 +60,7 @@ class TriangleSurface:
 
     @cached_property
     def area(self) -> float:
-        t = self.triangles
-        return float(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum())
+        return float(triangle_areas(self.triangles).sum())
 
 
 def _box_faces(box: Box) -> list[Parallelogram]:

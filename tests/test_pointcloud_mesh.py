@@ -20,6 +20,7 @@ from impl_pointcloud import points as points_module
 from impl_pointcloud import stratify_mesh
 from impl_pointcloud.mesh_rays import MeshRays
 from impl_pointcloud.stratify_mesh import stratify_mesh as stratified
+from impl_pointcloud.surface import surface_pieces
 from metrics.verdict import job_verdict
 from reference.profile import parse_profile
 from reference.strategy import Strategy
@@ -54,12 +55,14 @@ def _errors(crease, ratio: float, seed: int = 0):
 
 def test_mesh_points_are_stratified_and_weighted_by_area():
     """N = round(A / s²) points, each of area A / N, on the mesh's faces with their normals; the total area is
-    the mesh's (the crease: 101,760 faces)."""
-    mesh = load_scene("crease").object
+    the mesh's (the crease: 101,760 faces), and N is the count the memory check refuses by."""
+    scene = load_scene("crease")
+    mesh = scene.object
     t = mesh.triangles()
     area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum()
     pos, normal, a = stratified(t, mesh.normals, 0.03, np.random.default_rng(0))
     assert len(pos) == round(area / 0.03**2) and np.allclose(a, area / len(pos)) and a.sum() == pytest.approx(area)
+    assert points_module.check_memory(surface_pieces(scene, 1.0), 0.03, 1 << 30) == len(pos)
     assert np.abs(np.einsum("ij,ij->i", pos - mesh.vertices.mean(axis=0), normal)).max() < 2  # on the ball
     assert np.allclose(np.linalg.norm(normal, axis=1), 1)
 
