@@ -99,6 +99,19 @@ def test_an_uneven_mesh_point_set_fails(crease, monkeypatch):
     assert _errors(crease, 0.4)[0] > 0.3 * 0.4**2
 
 
+def test_the_octree_on_a_mesh_stays_within_its_epsilon_bound(crease):
+    """The hierarchy on the crease's points (s/√v = 0.2) against the exact sum of the same points: within ε/4
+    at every lit pixel, as on the uniformly lit plane (measured 0.088 ε at ε = 0.05, 0.15 ε at ε = 0.2)."""
+    scene, profile, _ = crease
+    exact = pc.render(scene, profile, POINT_CLOUD, 1, 0, spacing=0.02)
+    m = exact.mask
+    lit = exact.mean[m] > 1e-3 * exact.mean[m].max()
+    for epsilon in (0.05, 0.2):
+        hier = pc.render(scene, profile, POINT_CLOUD, 1, 0, spacing=0.02, epsilon=epsilon)
+        rel = np.abs(hier.mean[m] - exact.mean[m])[lit] / exact.mean[m][lit]
+        assert 0 < rel.max() <= epsilon / 4, (epsilon, rel.max())
+
+
 @pytest.mark.parametrize("name", ["crease", "bumpy"])
 def test_mesh_irradiance_is_the_fast_paths(name):
     """The points' irradiance (shadow rays through `impl_pointcloud.mesh_rays`) equals the fast path's
