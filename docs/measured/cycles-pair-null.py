@@ -27,11 +27,11 @@ PROFILE = parse_profile("cycles-burley:color=0.8,radius=1,scale=1")
 
 
 def images(result):
-    return SimpleNamespace(mean=result.mean, var=result.var, mask=result.mask)
+    return SimpleNamespace(mean=result.mean, var=result.var, mask=result.mask, batches=result.batches)
 
 
 def scaled(im, k):
-    return SimpleNamespace(mean=im.mean * k, var=im.var * k * k, mask=im.mask)
+    return SimpleNamespace(mean=im.mean * k, var=im.var * k * k, mask=im.mask, batches=None)
 
 
 def summary(name, p, p_mut):

@@ -19,10 +19,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 
+from bssrdf_api.exr import read_exr, split_batches
 from metrics.bias import image_error
 from metrics.job import bias_metrics
 from metrics.verdict import job_verdict
@@ -58,7 +60,7 @@ def exact_ratio(images, spp: int) -> Ratio | None:
     """The image mean over the exact value per channel, and its standard error; None without a reference."""
     if images is None or images.ref is None:
         return None
-    err = image_error(images.mean, images.var, images.ref, images.mask, spp)
+    err = image_error(images.mean, images.var, images.ref, images.mask, spp, batches=images.batches)
     if err is None:
         return None
     level = np.where(err.ref_level > 0, err.ref_level, np.nan)
@@ -66,20 +68,32 @@ def exact_ratio(images, spp: int) -> Ratio | None:
 
 
 def against_model(cycles_images, cycles_spp: int, model_images) -> dict:
-    """Cycles tested against the model's image as a noisy reference: the bias test's p-value and MDB."""
-    result = SimpleNamespace(mean=cycles_images.mean, var=cycles_images.var, spp=cycles_spp)
+    """Cycles tested against the model's image as a noisy reference: the bias test's p-value and MDB.
+    Cycles' error comes from its batch means (its blue-noise sampler correlates the pixels of one
+    render, docs/cycles.md), the model's from its per-pixel variance (independent pixels)."""
+    result = SimpleNamespace(mean=cycles_images.mean, var=cycles_images.var, spp=cycles_spp,
+                             batches=getattr(cycles_images, "batches", None))
     mask = cycles_images.mask & model_images.mask
     return bias_metrics(result, model_images.mean, mask, ref_var=model_images.var)
 
 
 def pooled(images: list):
-    """The mean of independent renders of one cell (its seeds): mean, variance of the mean, common mask;
-    None for no render."""
+    """The mean of independent renders of one cell (its seeds, of equal spp): mean, variance of the mean,
+    common mask and every render's batch means side by side (None unless all have them); None for no render."""
     if not images:
         return None
     k = len(images)
+    batches = [i.batches for i in images]
     return SimpleNamespace(mean=sum(i.mean for i in images) / k, var=sum(i.var for i in images) / k**2,
-                           mask=np.logical_and.reduce([i.mask for i in images]), ref=images[0].ref)
+                           mask=np.logical_and.reduce([i.mask for i in images]), ref=images[0].ref,
+                           batches=None if any(b is None for b in batches) else np.concatenate(batches, axis=2))
+
+
+def job_images(ctx, job):
+    """A job's images (`ReportContext.images`) with its batch means from its EXR (None without them)."""
+    images = ctx.images(job)
+    channels = read_exr(Path(ctx.store_root) / job["image_path"])[0]
+    return SimpleNamespace(**vars(images), batches=split_batches(channels))
 
 
 def seed_verdicts(jobs: list) -> dict:
@@ -136,16 +150,16 @@ def cycles_rows(ctx) -> list[dict]:
                                          key=lambda kv: (order.get(kv[0][0], len(order)), kv[0])):
         cell = [j for _, j in cell.sort_values("seed").iterrows()]
         peers = cell_jobs(results, scene, profile, [j["seed"] for j in cell])
-        images = pooled([ctx.images(j) for j in sound(cell)])
+        images = pooled([job_images(ctx, j) for j in sound(cell)])
         spp = sum(int(j["spp"]) for j in sound(cell))
         row = {"scene": scene, "profile": profile, "spp": int(cell[0]["spp"]), "seeds": len(cell),
                "ratios": {CYCLES: exact_ratio(images, spp)}, "verdicts": {CYCLES: seed_verdicts(cell)},
                "peers": peers, "model_p": math.nan, "model_mdb": math.nan}
         for strategy, peer in peers.items():
-            row["ratios"][strategy] = exact_ratio(pooled([ctx.images(j) for j in sound(peer)]),
+            row["ratios"][strategy] = exact_ratio(pooled([job_images(ctx, j) for j in sound(peer)]),
                                                   sum(int(j["spp"]) for j in sound(peer)))
             row["verdicts"][strategy] = seed_verdicts(peer)
-        model = pooled([ctx.images(j) for j in sound(peers.get(MODEL, []))])
+        model = pooled([job_images(ctx, j) for j in sound(peers.get(MODEL, []))])
         if images is not None and model is not None:
             test = against_model(images, spp, model)
             row["model_p"], row["model_mdb"] = test.get("bias_p_sidak", math.nan), test.get("bias_mdb", math.nan)
