@@ -37,6 +37,30 @@ def add_sampling(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
 
 
+def add_params(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="an implementation parameter, e.g. --param spacing=0.03 --param epsilon=0.05 for "
+                             "point-cloud (docs/point-clouds.md); repeatable")
+
+
+def params_from(args, impl_name: str, impl) -> dict:
+    """The ``--param NAME=VALUE`` options as {name: number}, checked by the implementation."""
+    out = {}
+    for item in args.param:
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name.strip():
+            raise InputError("--param", f"must be NAME=NUMBER, got {item!r}")
+    if out and not hasattr(impl, "check_params"):
+        raise InputError("--param", f"implementation {impl_name!r} takes no parameters")
+    if out:
+        impl.check_params(out)
+    return out
+
+
 def strategy_from(args) -> Strategy:
     if args.strategy is None:
         return Strategy(args.axis, args.lobe, args.hits)

@@ -189,6 +189,20 @@ def test_cli_bad_parameters_one_line_exit_2(tmp_path, args, message):
     assert not (tmp_path / "x.exr").exists()
 
 
+def test_estimate_takes_the_parameters(tmp_path):
+    """`estimate --param` reaches the point cloud: the command prints `estimate_point` at that spacing
+    (deterministic); an implementation without parameters exits 2."""
+    at = ["--scene", "plane", "--profile", "gaussian:v=0.01", "--impl", "point-cloud", "--strategy", "point-cloud"]
+    done = bench("estimate", *at, "--at", "0,0,0", "--param", "spacing=0.02", "--json")
+    assert done.returncode == 0, done.stderr
+    value = json.loads(done.stdout)["value"]
+    exact = pc.estimate_point(load_scene("plane"), parse_profile("gaussian:v=0.01"), POINT_CLOUD, (0, 0, 0), 1, 0,
+                              spacing=0.02)
+    np.testing.assert_allclose(value, exact.value, rtol=1e-12)
+    bad = bench("estimate", "--scene", "plane", "--at", "0,0,0", "--impl", "embree", "--param", "spacing=0.02")
+    assert bad.returncode == 2 and "takes no parameters" in bad.stderr
+
+
 def _suite(**group):
     """A suite of one point-cloud group; a key given as None is left out."""
     base = {"name": "pc", "scenes": ["plane"], "implementations": ["point-cloud"], "profiles": ["gaussian:v=0.01"],

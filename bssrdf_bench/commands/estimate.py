@@ -6,7 +6,8 @@ import json
 
 from bssrdf_api.errors import InputError
 from bssrdf_api.registry import implementation
-from bssrdf_bench.options import add_sampling, add_scene_profile, add_strategy, point_from, spp_from, strategy_from
+from bssrdf_bench.options import (add_params, add_sampling, add_scene_profile, add_strategy, params_from, point_from,
+                                  spp_from, strategy_from)
 from reference.profile import parse_profile
 from bssrdf_api.scene import load_scene
 
@@ -16,9 +17,11 @@ HELP = "estimate L(P) at a surface point with one implementation and strategy"
 def add_arguments(parser) -> None:
     add_scene_profile(parser)
     parser.add_argument("--at", required=True, help="shading point X,Y,Z on the object's surface (mm)")
-    parser.add_argument("--impl", default="reference", help="reference | embree (default: %(default)s)")
+    parser.add_argument("--impl", default="reference", help="reference | embree | cycles | point-cloud (with "
+                                                            "--strategy point-cloud) | a plug-in (default: %(default)s)")
     add_strategy(parser)
     add_sampling(parser)
+    add_params(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -29,7 +32,7 @@ def run(args) -> int:
     if not callable(getattr(impl, "estimate_point", None)):
         raise InputError("--impl", f"implementation {args.impl!r} renders images only (no estimate_point); "
                                    "use `render`, or `points` and `score`")
-    estimate = impl.estimate_point(scene, profile, strategy, point, spp, args.seed)
+    estimate = impl.estimate_point(scene, profile, strategy, point, spp, args.seed, **params_from(args, args.impl, impl))
     if args.json:
         print(json.dumps(estimate.as_json()))
     else:

@@ -12,7 +12,7 @@ from importlib.metadata import version
 
 from bssrdf_api.contract import render_checked
 from bssrdf_api.registry import implementation
-from bssrdf_bench.options import add_sampling, add_scene_profile, add_strategy, spp_from, strategy_from
+from bssrdf_bench.options import add_params, add_sampling, add_scene_profile, add_strategy, params_from, spp_from, strategy_from
 from bssrdf_api.exr import write_exr
 from reference.profile import parse_profile
 from bssrdf_api.errors import InputError
@@ -31,23 +31,7 @@ def add_arguments(parser) -> None:
     add_sampling(parser)
     parser.add_argument("--out", required=True, help="output .exr file (written atomically)")
     parser.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
-    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                        help="an implementation parameter, e.g. --param spacing=0.03 --param epsilon=0.05 for "
-                             "point-cloud (docs/point-clouds.md); repeatable")
-
-
-def params_from(items) -> dict:
-    """``NAME=VALUE`` options as {name: number}; the implementation checks the names and ranges."""
-    out = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            sep = ""
-        if not sep or not name.strip():
-            raise InputError("--param", f"must be NAME=NUMBER, got {item!r}")
-    return out
+    add_params(parser)
 
 
 def metadata(scene, profile, strategy, spp, seed, impl) -> dict:
@@ -65,11 +49,8 @@ def run(args) -> int:
         raise InputError("--threads", f"must be >= 1, got {args.threads}")
     scene, profile = load_scene(args.scene), parse_profile(args.profile)
     strategy, spp = strategy_from(args), spp_from(args)
-    impl, params = implementation(args.impl), params_from(args.param)
-    if params and not hasattr(impl, "check_params"):
-        raise InputError("--param", f"implementation {args.impl!r} takes no parameters")
-    if params:
-        impl.check_params(params)
+    impl = implementation(args.impl)
+    params = params_from(args, args.impl, impl)
     result = render_checked(args.impl, impl, scene, profile, strategy, spp, args.seed,
                             threads=args.threads, progress=True, params=params)
     meta = {**metadata(scene, profile, strategy, result.spp, args.seed, args.impl), **result.metadata()}
