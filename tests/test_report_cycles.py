@@ -3,9 +3,9 @@ on the plane and the slab (16 x 16 px, two seeds, Cycles at 256 spp, the fast pa
 
 The test of Cycles against the model is the harness's bias test with the model's image as a noisy
 reference (Welch per channel, Šidák). Its null rate, measured on known nulls
-(docs/measured/cycles-pair-null.py: the fast path's `cycles-5.0` against itself on other seeds, 200 seeds
-on the slab and the sphere, and real Cycles against real Cycles, 40 pairs on the slab), is in
-docs/measured/cycles-pair-null.txt; the rows here are judged at 1% with Holm over the table. Power, shown
+(docs/measured/cycles-pair-null.py): the fast path's `cycles-5.0` at 256 spp against itself at 2048 on
+another seed flags 0 of 100 (slab) and 1 of 100 (sphere) at 1%; real Cycles against real Cycles, 0 of 30;
+the rows here are judged at 1% with Holm over the table. Power, shown
 here by a mutation: pairing Cycles with `cycles-5.0-area` (step 1 corrected: 1.0 against Cycles' 1.69 on
 the slab) reads "differ", at p < 1e-6.
 """
