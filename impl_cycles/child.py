@@ -42,7 +42,7 @@ def _sphere_object(bpy, name, sphere):
 
 
 def _material(bpy, spec):
-    """The object's material: the Subsurface Scattering node (method BURLEY) or a Diffuse BSDF."""
+    """The object's material: the Subsurface Scattering node (method BURLEY or RANDOM_WALK) or a Diffuse BSDF."""
     mat = bpy.data.materials.new(spec["kind"])
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     nodes.clear()
@@ -53,6 +53,14 @@ def _material(bpy, spec):
         node.inputs["Color"].default_value = (*spec["color"], 1.0)
         node.inputs["Radius"].default_value = tuple(spec["radius"])
         node.inputs["Scale"].default_value = spec["scale"]
+        links.new(node.outputs["BSSRDF"], out.inputs["Surface"])
+    elif spec["kind"] == "random_walk":  # the node's own walk (docs/cycles.md, bssrdf_api.cycles_random_walk)
+        node = nodes.new("ShaderNodeSubsurfaceScattering")
+        node.falloff = "RANDOM_WALK"
+        node.inputs["Color"].default_value = (*spec["color"], 1.0)
+        node.inputs["Radius"].default_value = tuple(spec["radius"])
+        for name in ("Scale", "IOR", "Roughness", "Anisotropy"):
+            node.inputs[name].default_value = spec[name.lower()]
         links.new(node.outputs["BSSRDF"], out.inputs["Surface"])
     elif spec["kind"] == "diffuse":
         node = nodes.new("ShaderNodeBsdfDiffuse")

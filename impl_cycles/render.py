@@ -29,7 +29,7 @@ from bssrdf_api.results import PointEstimate, RenderResult
 from bssrdf_api.scene import parse_scene
 from bssrdf_api.rng import rng_for
 from impl_cycles.install import BPY_VERSION, install_command, unavailable
-from impl_cycles.job import SAMPLING_PATTERN, scene_job
+from impl_cycles.job import HALFSPACE_MARGIN, SAMPLING_PATTERN, scene_job
 from impl_cycles.process import run_child
 from reference.render import primary_hits
 from reference.surface import surface_normal
@@ -75,8 +75,9 @@ def _job(scene, material: dict, rm_max: float, seeds, counts, threads=None, samp
 
 
 def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, threads=None, key=(),
-                    sampling_pattern=SAMPLING_PATTERN) -> RenderResult:
-    """`BATCHES` Cycles renders of `scene` with `material` (impl_cycles.child), as one RenderResult."""
+                    sampling_pattern=SAMPLING_PATTERN, factor: float = math.pi) -> RenderResult:
+    """`BATCHES` Cycles renders of `scene` with `material` (impl_cycles.child), as one RenderResult: each
+    Cycles pixel times `factor` (pi: `L_c(P)`; 1: Cycles' radiance)."""
     start = time.perf_counter()
     if int(spp) != spp or spp < BATCHES:
         raise InputError("--spp", f"cycles renders {BATCHES} independent images (one per batch): needs an integer "
@@ -91,14 +92,15 @@ def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, t
     renders = rgba[..., :3]
     if mask is None:  # a mesh: the pixels whose centre ray Cycles found the object in every render
         mask = (rgba[..., 3] > 0.5).all(axis=0)
-    x = math.pi * renders * mask[None, :, :, None]                       # (B, H, W, 3): L_c(P)
+    x = factor * renders * mask[None, :, :, None]                        # (B, H, W, 3)
     w = (counts / counts.sum())[:, None, None, None]
     mean = (w * x).sum(axis=0)
     dev = x - mean
     b = len(counts)
     var = (dev**2).sum(axis=0) / (b * (b - 1))
     m3 = (dev**3).sum(axis=0) / b**3
-    extra = {"algorithm": ALGORITHM, "render_seconds": float(sum(seconds)), "renders": b, "threads": threads}
+    algorithm = ALGORITHM if material["kind"] != "random_walk" else ALGORITHM.replace("BURLEY", "RANDOM_WALK")
+    extra = {"algorithm": algorithm, "render_seconds": float(sum(seconds)), "renders": b, "threads": threads}
     return RenderResult(mean=mean, var=var, mask=mask, spp=int(spp), seconds=time.perf_counter() - start,
                         probe_rays=0, extra=extra, m3=m3, batches=np.moveaxis(x, 0, 2))
 
@@ -109,6 +111,30 @@ def render(scene, profile, strategy, spp, seed, progress=False, threads=None, sa
     material = node_material(profile)
     return render_material(scene, material, profile.rm_max, spp, seed, threads, key=(profile.spec,),
                            sampling_pattern=sampling_pattern)
+
+
+def random_walk_material(node) -> dict:
+    """The child's material for a `bssrdf_api.cycles_random_walk.RandomWalkNode`."""
+    return {"kind": "random_walk", "color": list(node.color), "radius": list(node.radius), "scale": node.scale,
+            "ior": node.ior, "roughness": node.roughness, "anisotropy": node.anisotropy}
+
+
+def render_random_walk(scene, node, spp, seed, threads=None) -> RenderResult:
+    """The scene's camera view in Cycles with the node's own random walk (method RANDOM_WALK): Cycles'
+    radiance, as the Mitsuba ground truth stores it (no factor pi). The half-space's box has the ground
+    truth's margin, `walk_margin`."""
+    return render_material(scene, random_walk_material(node), walk_margin(node) / HALFSPACE_MARGIN, spp, seed,
+                           threads, key=(node.spec,), factor=1.0)
+
+
+def walk_margin(node) -> float:
+    """The half-space box's margin, as impl_mitsuba.halfspace sizes it: 6 l, l = max over channels of
+    max(1/sigma_t, min(1/sigma_tr, 100/sigma_t)), sigma_tr = sqrt(3 sigma_a sigma_t') (Jensen et al. 2001)."""
+    sigma_t, alpha, g = node.coefficients()
+    sigma_a = (1 - alpha) * sigma_t
+    sigma_tr = np.sqrt(3 * sigma_a * (sigma_a + (1 - g) * alpha * sigma_t))
+    diffusion = np.minimum(1 / sigma_tr, 100 / sigma_t)
+    return 6.0 * float(np.max(np.maximum(1 / sigma_t, diffusion)))
 
 
 def point_scene(scene, point):

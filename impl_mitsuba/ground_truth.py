@@ -29,6 +29,7 @@ import numpy as np
 from bssrdf_api.camera import orthographic_rays
 from bssrdf_api.errors import InputError
 from bssrdf_api.results import RenderResult
+from bssrdf_api.mesh import MeshObject
 from bssrdf_api.scene import HalfSpace
 from impl_mitsuba import cache, strip as strips
 from impl_mitsuba.halfspace import halfspace_box
@@ -57,7 +58,7 @@ class Settings:
                 "rr_depth": rr_depth(medium, self.roulette), "strip_mode": self.strip}
 
 
-def _check(medium, seed, settings: Settings):
+def _check(scene, medium, seed, settings: Settings):
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError("--seed", f"must be an integer >= 0, got {seed!r}")
     if medium.boundary == "dielectric":
@@ -67,6 +68,9 @@ def _check(medium, seed, settings: Settings):
         raise InputError("medium.boundary", "dielectric:IOR cannot be rendered under directional lights "
                          "(volpath finds no path from the medium through a smooth interface to a delta light); "
                          "use boundary=null")
+    if medium.boundary == "cycles" and isinstance(scene.object, MeshObject):
+        raise InputError("medium.boundary", "cycles:IOR:ROUGHNESS needs a closed object without the mesh's grown "
+                         "copy (impl_mitsuba.edge_safe_mesh): a box, the half-space or the sphere")
     if settings.max_depth == 0 or settings.max_depth < -1:
         raise InputError("max_depth", f"must be -1 (unbounded) or >= 1, got {settings.max_depth}")
     if settings.strip not in STRIP_MODES:
@@ -118,7 +122,7 @@ def render_ground_truth(scene, medium, spp, seed, progress=False, cache_dir="def
     """
     schedule = Schedule.make(spp, target_stderr, max_seconds)
     settings = Settings(max_depth, margin_scale, roulette, strip)
-    _check(medium, seed, settings)
+    _check(scene, medium, seed, settings)
     variant, reason = choose_variant()
     key = ground_truth_key(scene, medium, schedule, seed, variant, settings)
     path = None if cache_dir is None else cache.cache_path(

@@ -5,6 +5,7 @@ commas, per-channel values (R:G:B) separated by colons::
 
     sigma_t=20,albedo=0.99
     sigma_t=20:25:30,albedo=0.99:0.95:0.9,g=0.3,boundary=dielectric:1.4
+    cycles-random-walk:color=0.8,radius=1,scale=1[,boundary=null]
 
 or as a TOML file with the same keys (``sigma_t = 20.0`` or ``[20, 25, 30]``,
 ``boundary = "dielectric:1.4"``, and an optional ``name``).
@@ -12,7 +13,12 @@ or as a TOML file with the same keys (``sigma_t = 20.0`` or ``[20, 25, 30]``,
 - ``sigma_t`` extinction coefficient in 1/mm, > 0 (scalar or R:G:B);
 - ``albedo`` single-scattering albedo sigma_s / sigma_t in [0, 1];
 - ``g`` Henyey-Greenstein asymmetry in (-1, 1), default 0 (isotropic);
-- ``boundary`` ``null`` (index-matched, the default) or ``dielectric:IOR``.
+- ``boundary`` ``null`` (index-matched, the default), ``dielectric:IOR``, or ``cycles:IOR:ROUGHNESS``
+  (Cycles' random-walk boundary: GGX refraction in, Lambertian out, `impl_mitsuba.cycles_boundary`).
+
+``cycles-random-walk:...`` is the medium Blender's Subsurface Scattering node (method RANDOM_WALK)
+walks in, with its boundary (`bssrdf_api.cycles_random_walk`); ``boundary=null`` puts that medium
+behind an index-matched boundary instead.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bssrdf_api.cycles_random_walk import PREFIX, parse_random_walk
 from bssrdf_api.errors import InputError
 
 KEYS = ("sigma_t", "albedo", "g", "boundary")
@@ -36,15 +43,17 @@ class Medium:
     sigma_t: np.ndarray  # (3,)
     albedo: np.ndarray   # (3,)
     g: float = 0.0
-    boundary: str = "null"  # "null" | "dielectric"
+    boundary: str = "null"  # "null" | "dielectric" | "cycles"
     ior: float = 1.0
     name: str = ""
+    roughness: float = 0.0  # "cycles": the entry's GGX alpha
 
     @property
     def spec(self) -> str:
         """Canonical spec string (parses back to the same medium; used in cache keys)."""
         parts = [f"sigma_t={_channels(self.sigma_t)}", f"albedo={_channels(self.albedo)}", f"g={self.g!r}"]
-        parts.append("boundary=null" if self.boundary == "null" else f"boundary=dielectric:{self.ior!r}")
+        parts.append({"null": "boundary=null", "dielectric": f"boundary=dielectric:{self.ior!r}",
+                      "cycles": f"boundary=cycles:{self.ior!r}:{self.roughness!r}"}[self.boundary])
         return ",".join(parts)
 
     @property
@@ -72,6 +81,8 @@ class Medium:
 def parse_medium(spec_or_path: str | Path) -> Medium:
     """Build a `Medium` from a spec string or a TOML file path (raises `InputError`)."""
     text = str(spec_or_path)
+    if text.startswith(PREFIX):
+        return _random_walk(text)
     if "=" in text and not text.endswith(".toml"):
         fields = {}
         for item in text.split(","):
@@ -110,8 +121,24 @@ def _build(fields: dict, where: str, name: str) -> Medium:
     g = _number(fields.get("g", 0.0), f"{where}g")
     if not -1.0 < g < 1.0:
         raise InputError(f"{where}g", f"must lie in (-1, 1), got {g}")
-    boundary, ior = _boundary(fields.get("boundary", "null"), f"{where}boundary")
-    return Medium(sigma_t, albedo, g, boundary, ior, name)
+    boundary, ior, roughness = _boundary(fields.get("boundary", "null"), f"{where}boundary")
+    return Medium(sigma_t, albedo, g, boundary, ior, name, roughness)
+
+
+def _random_walk(text: str) -> Medium:
+    """The medium of ``cycles-random-walk:...`` behind Cycles' boundary, or ``boundary=null`` (given last)."""
+    node_text, boundary = text, None
+    head, sep, tail = text.rpartition(",boundary=")
+    if sep:
+        node_text, boundary = head, tail
+    node = parse_random_walk(node_text)
+    sigma_t, albedo, g = node.coefficients()
+    if boundary not in (None, "null"):
+        raise InputError("--medium boundary", f"a cycles-random-walk medium takes boundary=null or none "
+                                              f"(Cycles' own), got {boundary!r}")
+    if boundary == "null":
+        return Medium(sigma_t, albedo, g, "null", 1.0, node.spec + ",boundary=null")
+    return Medium(sigma_t, albedo, g, "cycles", node.ior, node.spec, node.roughness)
 
 
 def _vector(value, field: str) -> np.ndarray:
@@ -139,18 +166,23 @@ def _number(value, field: str) -> float:
     return x
 
 
-def _boundary(value, field: str) -> tuple[str, float]:
+def _boundary(value, field: str) -> tuple[str, float, float]:
+    """(kind, IOR, roughness) of ``null``, ``dielectric:IOR`` or ``cycles:IOR:ROUGHNESS``."""
+    expected = "'null', 'dielectric:IOR' or 'cycles:IOR:ROUGHNESS'"
     if not isinstance(value, str):
-        raise InputError(field, f"must be 'null' or 'dielectric:IOR', got {value!r}")
-    kind, sep, ior = value.partition(":")
-    if kind == "null" and not sep:
-        return "null", 1.0
-    if kind == "dielectric" and sep:
-        eta = _number(ior, field)
+        raise InputError(field, f"must be {expected}, got {value!r}")
+    kind, *args = value.split(":")
+    if kind == "null" and not args:
+        return "null", 1.0, 0.0
+    if (kind, len(args)) in (("dielectric", 1), ("cycles", 2)):
+        eta = _number(args[0], field)
         if eta <= 0:
             raise InputError(field, f"IOR must be > 0, got {eta}")
-        return "dielectric", eta
-    raise InputError(field, f"must be 'null' or 'dielectric:IOR', got {value!r}")
+        roughness = _number(args[1], field) if kind == "cycles" else 0.0
+        if not 0.0 <= roughness <= 1.0:
+            raise InputError(field, f"roughness must lie in [0, 1], got {roughness}")
+        return kind, eta, roughness
+    raise InputError(field, f"must be {expected}, got {value!r}")
 
 
 def _channels(a: np.ndarray) -> str:

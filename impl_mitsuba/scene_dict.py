@@ -3,7 +3,7 @@
 - the object (analytic sphere; box as the watertight mesh of
   `impl_mitsuba.box_mesh`; half-space as such a box, see `impl_mitsuba.halfspace`; a mesh object
   as its triangles with a grown copy of each, `impl_mitsuba.edge_safe_mesh`) holds a ``homogeneous`` medium behind a ``null``
-  (index-matched) or ``dielectric`` boundary;
+  (index-matched), ``dielectric`` or Cycles' random-walk boundary (`impl_mitsuba.cycles_boundary`);
 - each directional light is a ``directional`` emitter (Mitsuba's ``direction``
   is the direction light travels: minus ours, which points towards the light);
 - each occluder is a black ``diffuse`` quad (`impl_mitsuba.box_mesh.quad_mesh`);
@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from impl_mitsuba.box_mesh import box_mesh, mesh, quad_mesh
+from impl_mitsuba.cycles_boundary import register
 from impl_mitsuba.edge_safe_mesh import edge_safe_arrays
 from bssrdf_api.mesh import MeshObject
 from impl_mitsuba.halfspace import halfspace_box
@@ -70,6 +71,9 @@ def medium_dict(medium) -> dict:
 def boundary_dict(medium) -> dict:
     if medium.boundary == "null":
         return {"type": "null"}
+    if medium.boundary == "cycles":
+        import mitsuba as mi
+        return {"type": register(mi.variant()), "ior": float(medium.ior), "alpha": float(medium.roughness)}
     return {"type": "dielectric", "int_ior": float(medium.ior), "ext_ior": 1.0}
 
 
