@@ -10,7 +10,9 @@ from __future__ import annotations
 import sys
 from importlib.metadata import version
 
+import impl_cycles.render as impl_cycles
 from bssrdf_api.contract import render_checked
+from bssrdf_api.cycles_random_walk import parse_random_walk
 from bssrdf_api.registry import implementation
 from bssrdf_bench.options import add_sampling, add_scene_profile, add_strategy, spp_from, strategy_from
 from bssrdf_api.exr import write_exr
@@ -31,6 +33,10 @@ def add_arguments(parser) -> None:
     add_sampling(parser)
     parser.add_argument("--out", required=True, help="output .exr file (written atomically)")
     parser.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
+    parser.add_argument("--medium", default=None, metavar="cycles-random-walk:...",
+                        help="with --impl cycles: render this Subsurface Scattering node (method RANDOM_WALK) "
+                             "instead of a profile; the EXR holds Cycles' radiance, as ground-truth's does "
+                             "(docs/cycles.md)")
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                         help="an implementation parameter, e.g. --param spacing=0.03 --param epsilon=0.05 for "
                              "point-cloud (docs/point-clouds.md); repeatable")
@@ -63,6 +69,8 @@ def run(args) -> int:
         raise InputError("--out", f"must name an .exr file, got {args.out!r}")
     if args.threads is not None and args.threads < 1:
         raise InputError("--threads", f"must be >= 1, got {args.threads}")
+    if args.medium is not None:
+        return run_random_walk(args, out)
     scene, profile = load_scene(args.scene), parse_profile(args.profile)
     strategy, spp = strategy_from(args), spp_from(args)
     impl, params = implementation(args.impl), params_from(args.param)
@@ -79,4 +87,20 @@ def run(args) -> int:
           f"{seen} pixels seen, {result.seconds:.2f} s, {result.probe_rays} probe rays")
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
+    return 0
+
+
+def run_random_walk(args, out) -> int:
+    """``--medium cycles-random-walk:...``: Cycles' own random walk of that node (impl_cycles.render)."""
+    if args.impl != "cycles":
+        raise InputError("--medium", f"renders Cycles' random walk: needs --impl cycles, got --impl {args.impl}")
+    scene, node = load_scene(args.scene), parse_random_walk(args.medium)
+    impl_cycles.require_cycles()
+    result = impl_cycles.render_random_walk(scene, node, spp_from(args), args.seed, threads=args.threads)
+    meta = {"scene": scene.name, "scene_digest": scene.digest, "medium": node.spec, "strategy": "cycles-random-walk",
+            "spp": result.spp, "seed": args.seed, "impl": "cycles", "version": version("bssrdf-bench"),
+            "pixel": "Cycles' radiance (the ground truth's unit)", **result.metadata()}
+    write_exr(out, result.channels(), meta)
+    print(f"{out}: {scene.name} {node.spec} (cycles RANDOM_WALK, {result.spp} spp), "
+          f"{int(result.mask.sum())} pixels seen, {result.seconds:.2f} s")
     return 0

@@ -1,0 +1,123 @@
+"""Cycles' RANDOM_WALK and the Mitsuba ground truth of the medium its node means (docs/cycles.md).
+
+The remap (bssrdf_api.cycles_random_walk) against values computed by hand from the cited formulas;
+the spec's errors; and one agreement test: real Cycles (16 independent renders) against volpath
+behind Cycles' boundary (impl_mitsuba.cycles_boundary) on the plane, by the harness's own bias test
+(metrics.job.bias_metrics against a noisy reference: Welch t per distinct channel, Šidák) at level
+1%. Its false-positive rate at this size, measured on 16 Cycles seeds against this ground truth
+(docs/measured/cycles-random-walk-null.txt): FALSE_ALARMS of 16. Its power is shown by two mutations
+of the mapping, each detected with p < 1e-6 at the same sample sizes: the node's Color taken as the
+single-scattering albedo (no remap), and the Radius taken as the mean free path (no 1/4 pi).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from bssrdf_api.cycles_random_walk import parse_random_walk, single_scattering_albedo
+from bssrdf_api.errors import InputError
+from bssrdf_api.scene import load_scene
+from impl_cycles import install
+from impl_cycles import render as cycles
+from impl_mitsuba.medium import parse_medium
+from metrics.job import bias_metrics
+from tests.cli import bench
+
+needs_cycles = pytest.mark.skipif(install.unavailable() is not None, reason=str(install.unavailable()))
+GREY = "cycles-random-walk:color=0.8,radius=1,scale=1"
+CYCLES_SPP, GT_SPP = 1024, 4096
+
+
+def test_the_remap_is_chiang_kutz_burley_fit_with_cycles_mean_free_path():
+    """``subsurface_random_walk_remap`` at g = 0 by hand: a..f are the polynomials' constant terms
+    (b and e with their exponentials at 1), alpha = (1 - A^¼) a atan(bA)^c + A^¼ d atan(eA)^f;
+    sigma_t = 1 / (Radius Scale / 4 pi) / (1 - g)."""
+    a, b, c = 1.8260523782, 4.98511194385 + 0.127355959438, 1.09686102424
+    d, e, f = 0.496310210422, 4.23190299701 + 0.00310603949088, 2.40602999408
+    for colour in (0.2, 0.5, 0.8):
+        w = colour**0.25
+        alpha = (1 - w) * a * math.atan(b * colour) ** c + w * d * math.atan(e * colour) ** f
+        assert single_scattering_albedo(colour, 0.0) == pytest.approx(alpha, rel=1e-12)
+    node = parse_random_walk("cycles-random-walk:color=0.8,radius=2:1:0.5,scale=0.5")
+    sigma_t, albedo, g = node.coefficients()
+    np.testing.assert_allclose(sigma_t, 4 * math.pi / np.array([1.0, 0.5, 0.25]), rtol=1e-12)
+    assert albedo == pytest.approx([0.9917530252815823] * 3) and g == 0.0
+    sigma_t_g, _, g = parse_random_walk("cycles-random-walk:color=0.5,radius=1,scale=1,anisotropy=0.5").coefficients()
+    assert g == 0.5 and sigma_t_g[0] == pytest.approx(2 * 4 * math.pi)   # sigma_t' / (1 - g)
+
+
+def test_the_node_defaults_and_cycles_clamps():
+    """An input left out is the node's default (bpy 5.0.1); IOR, Roughness and Anisotropy as
+    bssrdf_setup clamps them; the spec parses back to itself."""
+    node = parse_random_walk("cycles-random-walk:")
+    assert (node.color, node.radius, node.scale, node.ior, node.roughness, node.anisotropy) == \
+        ((0.8,) * 3, (1.0, 0.2, 0.1), 0.05, 1.4, 1.0, 0.0)
+    node = parse_random_walk("cycles-random-walk:ior=1,roughness=2,anisotropy=0.95")
+    assert (node.ior, node.roughness, node.anisotropy) == (1.01, 1.0, 0.9)
+    assert parse_random_walk(node.spec) == node
+    medium = parse_medium(GREY)
+    assert (medium.boundary, medium.ior, medium.roughness) == ("cycles", 1.4, 1.0)
+    assert parse_medium(medium.spec).spec == medium.spec
+    assert parse_medium(GREY + ",boundary=null").boundary == "null"
+
+
+@pytest.mark.parametrize("spec, field", [
+    ("cycles-random-walk:color=1.2", "--medium color"),
+    ("cycles-random-walk:color=0.01", "--medium color"),          # alpha < 0.2: Cycles' throughput trick
+    ("cycles-random-walk:radius=0:1:1", "--medium radius"),       # a diffuse channel
+    ("cycles-random-walk:scale=x", "--medium scale"),
+    ("cycles-random-walk:colour=0.5", "--medium"),
+    ("cycles-random-walk:color=0.5,color=0.5", "--medium color"),
+])
+def test_a_bad_spec_is_one_input_error(spec, field):
+    with pytest.raises(InputError) as info:
+        parse_medium(spec)
+    assert info.value.field == field and "\n" not in str(info.value)
+
+
+def test_a_bad_spec_exits_2_with_one_line(tmp_path):
+    for args in (("render", "--impl", "cycles", "--medium", "cycles-random-walk:radius=-1"),
+                 ("render", "--impl", "embree", "--medium", GREY),
+                 ("ground-truth", "--medium", GREY + ",boundary=dielectric:1.4", "--spp", "4")):
+        done = bench(*args, "--scene", "plane", "--spp", "16", "--out", str(tmp_path / "x.exr"))
+        assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
+        assert not (tmp_path / "x.exr").exists()
+
+
+def _ground_truth(scene, medium):
+    from impl_mitsuba.ground_truth import render_ground_truth
+    return render_ground_truth(scene, medium, GT_SPP, 0, cache_dir=None)
+
+
+@pytest.fixture(scope="module")
+def plane_pair():
+    scene = load_scene("plane").with_resolution((16, 16))
+    return scene, cycles.render_random_walk(scene, parse_random_walk(GREY), CYCLES_SPP, 1)
+
+
+def _p(cyc, gt) -> float:
+    return bias_metrics(cyc, gt.mean, cyc.mask & gt.mask, ref_var=gt.var)["bias_p_sidak"]
+
+
+@needs_cycles
+def test_cycles_random_walk_is_the_ground_truth_of_its_medium_on_the_plane(plane_pair):
+    scene, cyc = plane_pair
+    gt = _ground_truth(scene, parse_medium(GREY))
+    assert (cyc.mask == gt.mask).all()
+    assert _p(cyc, gt) > 0.01
+
+
+@needs_cycles
+@pytest.mark.parametrize("mutation", ["albedo = Color", "mean free path = Radius"])
+def test_a_wrong_mapping_is_detected(plane_pair, mutation):
+    scene, cyc = plane_pair
+    medium = parse_medium(GREY)
+    if mutation == "albedo = Color":
+        medium = replace(medium, albedo=np.full(3, 0.8))
+    else:
+        medium = replace(medium, sigma_t=medium.sigma_t / (4 * math.pi))
+    assert _p(cyc, _ground_truth(scene, medium)) < 1e-6

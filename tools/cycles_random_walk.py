@@ -1,0 +1,143 @@
+"""Cycles' RANDOM_WALK against the Mitsuba ground truth of the same medium (docs/cycles.md).
+
+    python -m tools.cycles_random_walk [--spp 1024] [--gt-spp 8192] [--seed 0] [--scenes plane,slab,sphere]
+    python -m tools.cycles_random_walk seeds [--seeds 8]   # the plane's comparison on independent seeds
+
+For every scene (16 x 16 px) and medium (`MEDIA`: cycles-random-walk specs) it renders Cycles' own
+walk (impl_cycles: 16 independent renders) and three Mitsuba volpath ground truths of the medium the
+node's remap gives (bssrdf_api.cycles_random_walk): behind Cycles' boundary (GGX refraction in,
+Lambertian out, impl_mitsuba.cycles_boundary), the same with paths cut after Cycles'
+`BSSRDF_MAX_BOUNCES` flights (`max_depth`), and behind an index-matched (null) boundary. Cycles is
+judged against the first by the harness's own bias test (metrics.job.bias_metrics against a noisy
+reference: Welch t per distinct channel, Šidák), with its verdict and MDB (metrics.verdict); the
+other two are given as image-mean ratios over it, ± their standard error.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+
+import numpy as np
+
+import impl_cycles.render as cycles
+from bssrdf_api.cycles_random_walk import BSSRDF_MAX_BOUNCES, parse_random_walk
+from bssrdf_api.scene import load_scene
+from impl_mitsuba.ground_truth import render_ground_truth
+from impl_mitsuba.medium import parse_medium
+from metrics.job import bias_metrics
+from metrics.verdict import job_verdict
+
+SCENES = ("plane", "slab", "sphere")
+# each medium with the ground truths it is compared with besides Cycles' boundary: "capped" (paths
+# cut as Cycles cuts them) and "null" (an index-matched boundary)
+MEDIA = {"cycles-random-walk:color=0.8,radius=1,scale=1": ("capped", "null"),  # the node's IOR 1.4, Roughness 1
+         "cycles-random-walk:color=0.8,radius=1:0.2:0.1,scale=1": ("capped",),
+         "cycles-random-walk:color=0.8,radius=1,scale=1,ior=1.01,roughness=0": ("null",)}  # Cycles' least IOR, smooth
+RESOLUTION = (16, 16)
+# Cycles keeps a walk of at most 255 scatterings (256 flights); volpath's max_depth D keeps light
+# through D - 1 interactions, here the entry, the scatterings and the exit: D = 255 + 2
+CAPPED_DEPTH = BSSRDF_MAX_BOUNCES + 1
+
+
+def ground_truth(scene, spec, spp, seed, max_depth=-1):
+    """The ground truth of `spec`'s medium, one grey render per distinct channel: volpath samples a
+    chromatic medium's distances by one channel without spectral MIS, whose weights have no bound
+    (a coloured radius reads R at 0.3 to 0.7 of itself at 2048 spp); light of one channel never meets
+    another's coefficients, so the grey renders are that image."""
+    medium = parse_medium(spec)
+    parts = []
+    for c in sorted(set(range(3)) if len(set(medium.sigma_t.tolist())) > 1 else [0]):
+        grey = replace(medium, sigma_t=np.full(3, medium.sigma_t[c]), albedo=np.full(3, medium.albedo[c]))
+        parts.append((c, render_ground_truth(scene, grey, spp, seed, cache_dir="default", max_depth=max_depth)))
+    if len(parts) == 1:
+        return parts[0][1]
+    mean, var = (np.stack([getattr(r, key)[..., c] for c, r in parts], axis=-1) for key in ("mean", "var"))
+    return replace(parts[0][1], mean=mean, var=var)
+
+
+def compare(cyc, gt, mask) -> tuple[dict, str]:
+    """The bias test of Cycles against the ground truth `gt`: its metrics and its verdict's text."""
+    row = bias_metrics(cyc, gt.mean, mask, ref_var=gt.var)
+    return row, job_verdict(dict(row, spp=cyc.spp, status="ok")).text
+
+
+def ratio(a, b, mask) -> tuple[np.ndarray, np.ndarray]:
+    """Image mean of `a` over that of `b` per channel, and its standard error (both images' variance)."""
+    n = mask.sum()
+    ma, mb = a.mean[mask].mean(axis=0), b.mean[mask].mean(axis=0)
+    va, vb = a.var[mask].sum(axis=0) / n**2, b.var[mask].sum(axis=0) / n**2
+    r = ma / mb
+    return r, r * np.sqrt(va / ma**2 + vb / mb**2)
+
+
+def channels(spec) -> list[int]:
+    """The distinct channels of a medium (a grey one: R only)."""
+    radius = parse_random_walk(spec).radius
+    return [0] if len(set(radius)) == 1 else [0, 1, 2]
+
+
+def table(scenes, spp, gt_spp, seed) -> None:
+    print("| scene | medium | ch | Cycles / GT | GT capped at 256 flights / GT | GT null boundary / GT | "
+          "p (Šidák) | verdict | MDB |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name in scenes:
+        scene = load_scene(name).with_resolution(RESOLUTION)
+        for spec, others in MEDIA.items():
+            node = parse_random_walk(spec)
+            cyc = cycles.render_random_walk(scene, node, spp, seed)
+            gt = ground_truth(scene, spec, gt_spp, seed)
+            mask = cyc.mask & gt.mask
+            cells = [ratio(cyc, gt, mask)]
+            for other in ("capped", "null"):
+                if other not in others:
+                    cells.append(None)
+                elif other == "capped":
+                    cells.append(ratio(ground_truth(scene, spec, gt_spp, seed + 1, max_depth=CAPPED_DEPTH), gt, mask))
+                else:
+                    cells.append(ratio(ground_truth(scene, spec + ",boundary=null", gt_spp, seed + 2), gt, mask))
+            row, verdict = compare(cyc, gt, mask)
+            short = spec.split(":", 1)[1]
+            for c in channels(spec):
+                values = " | ".join("–" if cell is None else f"{cell[0][c]:.4f} ± {cell[1][c]:.4f}" for cell in cells)
+                print(f"| {name} | `{short}` | {'RGB'[c]} | {values} | {row.get('bias_p_sidak', float('nan')):.3g} "
+                      f"| {verdict} | {row.get('bias_mdb', float('nan')):.2%} |", flush=True)
+
+
+def seeds(count, spp, gt_spp) -> None:
+    """The grey plane against one ground truth, Cycles on `count` seeds: how often the test alarms."""
+    scene = load_scene("plane").with_resolution(RESOLUTION)
+    spec = next(iter(MEDIA))
+    gt = ground_truth(scene, spec, gt_spp, 0)
+    print("| seed | Cycles / GT | p (Šidák) | verdict |")
+    print("|---|---|---|---|")
+    alarms = 0
+    for seed in range(count):
+        cyc = cycles.render_random_walk(scene, parse_random_walk(spec), spp, 100 + seed)
+        mask = cyc.mask & gt.mask
+        row, verdict = compare(cyc, gt, mask)
+        r, s = ratio(cyc, gt, mask)
+        alarms += row.get("bias_detected", 0) == 1
+        print(f"| {100 + seed} | {r[0]:.4f} ± {s[0]:.4f} | {row.get('bias_p_sidak', float('nan')):.3g} | {verdict} |",
+              flush=True)
+    print(f"\n{alarms} of {count} seeds raise the alarm at the test's level 1%.")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("what", nargs="?", default="table", choices=("table", "seeds"))
+    parser.add_argument("--spp", type=int, default=1024, help="Cycles' samples per pixel (16 renders)")
+    parser.add_argument("--gt-spp", type=int, default=8192, help="the ground truths' samples per pixel")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", type=int, default=8)
+    parser.add_argument("--scenes", default=",".join(SCENES))
+    args = parser.parse_args(argv)
+    if args.what == "seeds":
+        seeds(args.seeds, args.spp, args.gt_spp)
+    else:
+        table(args.scenes.split(","), args.spp, args.gt_spp, args.seed)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
