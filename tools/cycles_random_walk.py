@@ -1,7 +1,7 @@
 """Cycles' RANDOM_WALK against the Mitsuba ground truth of the same medium (docs/cycles.md).
 
-    python -m tools.cycles_random_walk [--spp 1024] [--gt-spp 8192] [--seed 0] [--scenes plane,slab,sphere]
-    python -m tools.cycles_random_walk seeds [--seeds 8]   # the plane's comparison on independent seeds
+    python -m tools.cycles_random_walk [--spp 4096] [--gt-spp 4096] [--seed 0] [--scenes plane,slab,sphere]
+    python -m tools.cycles_random_walk seeds [--seeds 8] [--spp 1024 --gt-spp 1024]   # the plane, independent pairs
 
 For every scene (16 x 16 px) and medium (`MEDIA`: cycles-random-walk specs) it renders Cycles' own
 walk (impl_cycles: 16 independent renders) and three Mitsuba volpath ground truths of the medium the
@@ -16,6 +16,7 @@ other two are given as image-mean ratios over it, ± their standard error.
 from __future__ import annotations
 
 import argparse
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -35,6 +36,8 @@ MEDIA = {"cycles-random-walk:color=0.8,radius=1,scale=1": ("capped", "null"),  #
          "cycles-random-walk:color=0.8,radius=1:0.2:0.1,scale=1": ("capped",),
          "cycles-random-walk:color=0.8,radius=1,scale=1,ior=1.01,roughness=0": ("null",)}  # Cycles' least IOR, smooth
 RESOLUTION = (16, 16)
+# the plane's ground truth is one row, repeated (impl_mitsuba.strip): 4 times the samples, a quarter of the cost
+GT_SPP_FACTOR = {"plane": 4}
 # Cycles keeps a walk of at most 255 scatterings (256 flights); volpath's max_depth D keeps light
 # through D - 1 interactions, here the entry, the scatterings and the exit: D = 255 + 2
 CAPPED_DEPTH = BSSRDF_MAX_BOUNCES + 1
@@ -77,57 +80,63 @@ def channels(spec) -> list[int]:
     return [0] if len(set(radius)) == 1 else [0, 1, 2]
 
 
-def table(scenes, spp, gt_spp, seed) -> None:
-    print("| scene | medium | ch | Cycles / GT | GT capped at 256 flights / GT | GT null boundary / GT | "
-          "p (Šidák) | verdict | MDB |")
-    print("|---|---|---|---|---|---|---|---|---|")
+def table(scenes, spp, base_spp, seed) -> None:
+    print("| scene | medium | ch | Cycles / GT | p | verdict | MDB | GT cut at 256 flights / GT | Cycles against "
+          "the cut GT: p | verdict | GT null boundary / GT |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name in scenes:
         scene = load_scene(name).with_resolution(RESOLUTION)
+        gt_spp = base_spp * GT_SPP_FACTOR.get(name, 1)
         for spec, others in MEDIA.items():
-            node = parse_random_walk(spec)
-            cyc = cycles.render_random_walk(scene, node, spp, seed)
+            cyc = cycles.render_random_walk(scene, parse_random_walk(spec), spp, seed)
             gt = ground_truth(scene, spec, gt_spp, seed)
             mask = cyc.mask & gt.mask
-            cells = [ratio(cyc, gt, mask)]
-            for other in ("capped", "null"):
-                if other not in others:
-                    cells.append(None)
-                elif other == "capped":
-                    cells.append(ratio(ground_truth(scene, spec, gt_spp, seed + 1, max_depth=CAPPED_DEPTH), gt, mask))
-                else:
-                    cells.append(ratio(ground_truth(scene, spec + ",boundary=null", gt_spp, seed + 2), gt, mask))
             row, verdict = compare(cyc, gt, mask)
+            cells = [f"{row.get('bias_p_sidak', math.nan):.3g} | {verdict} | {row.get('bias_mdb', math.nan):.2%}"]
+            ratios = [ratio(cyc, gt, mask)]
+            if "capped" in others:
+                capped = ground_truth(scene, spec, gt_spp, seed + 1, max_depth=CAPPED_DEPTH)
+                ratios.append(ratio(capped, gt, mask))
+                row_c, verdict_c = compare(cyc, capped, mask)
+                cells.append(f"{row_c.get('bias_p_sidak', math.nan):.3g} | {verdict_c}")
+            else:
+                ratios.append(None)
+                cells.append("– | –")
+            ratios.append(ratio(ground_truth(scene, spec + ",boundary=null", gt_spp, seed + 2), gt, mask)
+                          if "null" in others else None)
             short = spec.split(":", 1)[1]
             for c in channels(spec):
-                values = " | ".join("–" if cell is None else f"{cell[0][c]:.4f} ± {cell[1][c]:.4f}" for cell in cells)
-                print(f"| {name} | `{short}` | {'RGB'[c]} | {values} | {row.get('bias_p_sidak', float('nan')):.3g} "
-                      f"| {verdict} | {row.get('bias_mdb', float('nan')):.2%} |", flush=True)
+                r = ["–" if x is None else f"{x[0][c]:.4f} ± {x[1][c]:.4f}" for x in ratios]
+                print(f"| {name} | `{short}` | {'RGB'[c]} | {r[0]} | {cells[0]} | {r[1]} | {cells[1]} | {r[2]} |",
+                      flush=True)
 
 
 def seeds(count, spp, gt_spp) -> None:
-    """The grey plane against one ground truth, Cycles on `count` seeds: how often the test alarms."""
+    """The grey plane on `count` independent pairs (Cycles seed 100 + k, ground truth seed k): how
+    often the test raises the alarm where both render the same medium."""
     scene = load_scene("plane").with_resolution(RESOLUTION)
     spec = next(iter(MEDIA))
-    gt = ground_truth(scene, spec, gt_spp, 0)
-    print("| seed | Cycles / GT | p (Šidák) | verdict |")
+    print("| seed (Cycles, GT) | Cycles / GT | p (Šidák) | verdict |")
     print("|---|---|---|---|")
     alarms = 0
     for seed in range(count):
+        gt = ground_truth(scene, spec, gt_spp * GT_SPP_FACTOR["plane"], seed)
         cyc = cycles.render_random_walk(scene, parse_random_walk(spec), spp, 100 + seed)
         mask = cyc.mask & gt.mask
         row, verdict = compare(cyc, gt, mask)
         r, s = ratio(cyc, gt, mask)
         alarms += row.get("bias_detected", 0) == 1
-        print(f"| {100 + seed} | {r[0]:.4f} ± {s[0]:.4f} | {row.get('bias_p_sidak', float('nan')):.3g} | {verdict} |",
+        print(f"| {100 + seed}, {seed} | {r[0]:.4f} ± {s[0]:.4f} | {row.get('bias_p_sidak', math.nan):.3g} | {verdict} |",
               flush=True)
-    print(f"\n{alarms} of {count} seeds raise the alarm at the test's level 1%.")
+    print(f"\n{alarms} of {count} pairs raise the alarm at the test's level 1%.")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("what", nargs="?", default="table", choices=("table", "seeds"))
-    parser.add_argument("--spp", type=int, default=1024, help="Cycles' samples per pixel (16 renders)")
-    parser.add_argument("--gt-spp", type=int, default=8192, help="the ground truths' samples per pixel")
+    parser.add_argument("--spp", type=int, default=4096, help="Cycles' samples per pixel (16 renders)")
+    parser.add_argument("--gt-spp", type=int, default=4096,
+                        help="the ground truths' samples per pixel (the plane's: 4 times this)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--seeds", type=int, default=8)
     parser.add_argument("--scenes", default=",".join(SCENES))

@@ -22,7 +22,8 @@ HELP = "render the Mitsuba 3 volpath ground truth of a scene filled with a mediu
 def add_arguments(parser) -> None:
     parser.add_argument("--scene", required=True, help="built-in scene name or TOML scene file")
     parser.add_argument("--medium", required=True,
-                        help="sigma_t=S[:S:S],albedo=A[:A:A][,g=G][,boundary=null] (1/mm), or a medium TOML file")
+                        help="sigma_t=S[:S:S],albedo=A[:A:A][,g=G][,boundary=null|cycles:IOR:ROUGHNESS] (1/mm), "
+                             "cycles-random-walk:color=..,radius=..,scale=.. (docs/cycles.md), or a medium TOML file")
     parser.add_argument("--spp", type=int, default=None,
                         help="samples per pixel (>= 2); with --target-stderr the most it may take")
     parser.add_argument("--target-stderr", type=float, default=None, metavar="REL",
