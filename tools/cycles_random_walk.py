@@ -2,6 +2,7 @@
 
     python -m tools.cycles_random_walk [--spp 4096] [--gt-spp 4096] [--seed 0] [--scenes plane,slab,sphere]
     python -m tools.cycles_random_walk seeds [--seeds 8] [--spp 1024 --gt-spp 1024]   # the plane, independent pairs
+    python -m tools.cycles_random_walk lit --spp 16384 --gt-spp 65536   # the fully lit plane, precisely
 
 For every scene (16 x 16 px) and medium (`MEDIA`: cycles-random-walk specs) it renders Cycles' own
 walk (impl_cycles: 16 independent renders) and three Mitsuba volpath ground truths of the medium the
@@ -28,6 +29,7 @@ from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.medium import parse_medium
 from metrics.job import bias_metrics
 from metrics.verdict import job_verdict
+from tools.cycles_checks import edited_scene
 
 SCENES = ("plane", "slab", "sphere")
 # each medium with the ground truths it is compared with besides Cycles' boundary: "capped" (paths
@@ -112,15 +114,16 @@ def table(scenes, spp, base_spp, seed) -> None:
 
 
 def seeds(count, spp, gt_spp) -> None:
-    """The grey plane on `count` independent pairs (Cycles seed 100 + k, ground truth seed k): how
-    often the test raises the alarm where both render the same medium."""
+    """The grey plane on `count` independent pairs (Cycles seed 100 + k, ground truth cut at 256
+    flights as Cycles cuts its walks, seed k): how often the test raises the alarm where both render
+    the same light."""
     scene = load_scene("plane").with_resolution(RESOLUTION)
     spec = next(iter(MEDIA))
     print("| seed (Cycles, GT) | Cycles / GT | p (Šidák) | verdict |")
     print("|---|---|---|---|")
     alarms = 0
     for seed in range(count):
-        gt = ground_truth(scene, spec, gt_spp * GT_SPP_FACTOR["plane"], seed)
+        gt = ground_truth(scene, spec, gt_spp * GT_SPP_FACTOR["plane"], seed, max_depth=CAPPED_DEPTH)
         cyc = cycles.render_random_walk(scene, parse_random_walk(spec), spp, 100 + seed)
         mask = cyc.mask & gt.mask
         row, verdict = compare(cyc, gt, mask)
@@ -131,9 +134,28 @@ def seeds(count, spp, gt_spp) -> None:
     print(f"\n{alarms} of {count} pairs raise the alarm at the test's level 1%.")
 
 
+def lit(spp, gt_spp) -> None:
+    """The fully lit plane (no occluder), smooth IOR 1.01 (the entry straight in): Cycles against the
+    ground truth and against the one cut at 256 flights, at high precision."""
+    scene = edited_scene(occluders=False)
+    spec = "cycles-random-walk:color=0.8,radius=1,scale=1,ior=1.01,roughness=0"
+    cyc = cycles.render_random_walk(scene, parse_random_walk(spec), spp, 5)
+    print(f"{scene.name} without occluder, {spec}: Cycles {spp} spp, ground truths {gt_spp} spp (one row, repeated)\n")
+    print("| against | its image mean | Cycles / it | p (Šidák) | verdict | MDB |")
+    print("|---|---|---|---|---|---|")
+    print(f"| (Cycles) | {cyc.mean[cyc.mask].mean():.6f} | | | | |")
+    for label, seed, depth in (("GT", 7, -1), ("GT cut at 256 flights", 8, CAPPED_DEPTH)):
+        gt = ground_truth(scene, spec, gt_spp, seed, max_depth=depth)
+        mask = cyc.mask & gt.mask
+        row, verdict = compare(cyc, gt, mask)
+        r, s = ratio(cyc, gt, mask)
+        print(f"| {label} | {gt.mean[mask].mean():.6f} | {r[0]:.5f} ± {s[0]:.5f} | {row.get('bias_p_sidak', math.nan):.2g} "
+              f"| {verdict} | {row.get('bias_mdb', math.nan):.2%} |", flush=True)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", nargs="?", default="table", choices=("table", "seeds"))
+    parser.add_argument("what", nargs="?", default="table", choices=("table", "seeds", "lit"))
     parser.add_argument("--spp", type=int, default=4096, help="Cycles' samples per pixel (16 renders)")
     parser.add_argument("--gt-spp", type=int, default=4096,
                         help="the ground truths' samples per pixel (the plane's: 4 times this)")
@@ -143,6 +165,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.what == "seeds":
         seeds(args.seeds, args.spp, args.gt_spp)
+    elif args.what == "lit":
+        lit(args.spp, args.gt_spp)
     else:
         table(args.scenes.split(","), args.spp, args.gt_spp, args.seed)
     return 0
