@@ -1,13 +1,18 @@
 """Cycles' RANDOM_WALK and the Mitsuba ground truth of the medium its node means (docs/cycles.md).
 
 The remap (bssrdf_api.cycles_random_walk) against values computed by hand from the cited formulas;
-the spec's errors; and one agreement test: real Cycles (16 independent renders) against volpath
-behind Cycles' boundary (impl_mitsuba.cycles_boundary) on the plane, by the harness's own bias test
-(metrics.job.bias_metrics against a noisy reference: Welch t per distinct channel, Šidák) at level
-1%. Its false-positive rate at this size, measured on 16 Cycles seeds against this ground truth
-(docs/measured/cycles-random-walk-null.txt): FALSE_ALARMS of 16. Its power is shown by two mutations
-of the mapping, each detected with p < 1e-6 at the same sample sizes: the node's Color taken as the
-single-scattering albedo (no remap), and the Radius taken as the mean free path (no 1/4 pi).
+the spec's errors; and one agreement test: real Cycles (16 independent renders, 1024 spp) against
+volpath behind Cycles' boundary (impl_mitsuba.cycles_boundary), its paths cut at Cycles' 256 flights
+(4096 spp), on the plane at 16 x 16 with its step at x = 0.5 (at x = 0, the image's middle, the mean
+would not depend on the mean free path), by the harness's own bias test (metrics.job.bias_metrics
+against a noisy reference: Welch t per distinct channel, Šidák) at level 1%.
+
+False-positive rate at this size, on 24 independent pairs of seeds (`python -m tools.cycles_random_walk
+seeds --seeds 24 --spp 1024 --gt-spp 1024`, docs/measured/cycles-random-walk-null.txt): 1 of 24
+(p = 0.0023; the rate's 95% interval, 0.1% to 21%, holds the level; the ratios spread by 0.0052, the
+standard error each states 0.0050). Power, shown by two mutations of the mapping at the same sample
+sizes: the node's Color taken as the single-scattering albedo (no remap, p ~ 1e-234), and the Radius
+taken as the mean free path (no 1/4 pi, p < 1e-300), each asserted p < 1e-6. Run time about 15 s.
 """
 
 from __future__ import annotations
@@ -20,12 +25,13 @@ import pytest
 
 from bssrdf_api.cycles_random_walk import parse_random_walk, single_scattering_albedo
 from bssrdf_api.errors import InputError
-from bssrdf_api.scene import load_scene
 from impl_cycles import install
 from impl_cycles import render as cycles
 from impl_mitsuba.medium import parse_medium
 from metrics.job import bias_metrics
 from tests.cli import bench
+from tools.cycles_checks import edited_scene
+from tools.cycles_random_walk import CAPPED_DEPTH
 
 needs_cycles = pytest.mark.skipif(install.unavailable() is not None, reason=str(install.unavailable()))
 GREY = "cycles-random-walk:color=0.8,radius=1,scale=1"
@@ -89,13 +95,14 @@ def test_a_bad_spec_exits_2_with_one_line(tmp_path):
 
 
 def _ground_truth(scene, medium):
+    """volpath with paths cut as Cycles cuts its walks (at 256 flights: 0.25% of the lit plane)."""
     from impl_mitsuba.ground_truth import render_ground_truth
-    return render_ground_truth(scene, medium, GT_SPP, 0, cache_dir=None)
+    return render_ground_truth(scene, medium, GT_SPP, 0, cache_dir=None, max_depth=CAPPED_DEPTH)
 
 
 @pytest.fixture(scope="module")
 def plane_pair():
-    scene = load_scene("plane").with_resolution((16, 16))
+    scene = edited_scene(edge_x=0.5)  # the step off the image's middle: its mean depends on the mean free path
     return scene, cycles.render_random_walk(scene, parse_random_walk(GREY), CYCLES_SPP, 1)
 
 

@@ -114,10 +114,11 @@ def table(scenes, spp, base_spp, seed) -> None:
 
 
 def seeds(count, spp, gt_spp) -> None:
-    """The grey plane on `count` independent pairs (Cycles seed 100 + k, ground truth cut at 256
-    flights as Cycles cuts its walks, seed k): how often the test raises the alarm where both render
-    the same light."""
-    scene = load_scene("plane").with_resolution(RESOLUTION)
+    """The grey plane, its step moved to x = 0.5 (so that the image mean depends on the medium's
+    mean free path, tests/test_cycles_random_walk.py), on `count` independent pairs (Cycles seed
+    100 + k, ground truth cut at 256 flights as Cycles cuts its walks, seed k): how often the test
+    raises the alarm where both render the same light."""
+    scene = edited_scene(edge_x=0.5)
     spec = next(iter(MEDIA))
     print("| seed (Cycles, GT) | Cycles / GT | p (Šidák) | verdict |")
     print("|---|---|---|---|")
