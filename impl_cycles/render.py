@@ -10,6 +10,10 @@ correlates the pixels of one render, which the pooled per-pixel test assumes ind
 bias test takes the channel covariance from the renders' image means (Hotelling's T^2, 15 dof). Cycles' pixel value is ``L_c(P) / pi`` (its exit
 point is a white diffuse BSDF): the image holds pi times it. Cycles keeps no per-sample values, so
 the image has no tail (its variance verdict is *unknown*).
+
+`render_random_walk` renders the node's other method, RANDOM_WALK (a volumetric walk in the medium of
+`bssrdf_api.cycles_random_walk`), the same way, and stores Cycles' radiance: the unit of the Mitsuba
+ground truth it is compared with (docs/cycles.md).
 """
 
 from __future__ import annotations

@@ -135,23 +135,30 @@ def seeds(count, spp, gt_spp) -> None:
     print(f"\n{alarms} of {count} pairs raise the alarm at the test's level 1%.")
 
 
+LIT_MEDIA = ("cycles-random-walk:color=0.8,radius=1,scale=1,ior=1.01,roughness=0",
+             "cycles-random-walk:color=0.8,radius=1,scale=1,ior=1.01,roughness=0,anisotropy=0.5")
+
+
 def lit(spp, gt_spp) -> None:
-    """The fully lit plane (no occluder), smooth IOR 1.01 (the entry straight in): Cycles against the
+    """The fully lit plane (no occluder), smooth IOR 1.01 (the entry straight in), isotropic and
+    g = 0.5 (Cycles' walk turns isotropic after 9 scatterings, similarity theory): Cycles against the
     ground truth and against the one cut at 256 flights, at high precision."""
     scene = edited_scene(occluders=False)
-    spec = "cycles-random-walk:color=0.8,radius=1,scale=1,ior=1.01,roughness=0"
-    cyc = cycles.render_random_walk(scene, parse_random_walk(spec), spp, 5)
-    print(f"{scene.name} without occluder, {spec}: Cycles {spp} spp, ground truths {gt_spp} spp (one row, repeated)\n")
-    print("| against | its image mean | Cycles / it | p (Šidák) | verdict | MDB |")
-    print("|---|---|---|---|---|---|")
-    print(f"| (Cycles) | {cyc.mean[cyc.mask].mean():.6f} | | | | |")
-    for label, seed, depth in (("GT", 7, -1), ("GT cut at 256 flights", 8, CAPPED_DEPTH)):
-        gt = ground_truth(scene, spec, gt_spp, seed, max_depth=depth)
-        mask = cyc.mask & gt.mask
-        row, verdict = compare(cyc, gt, mask)
-        r, s = ratio(cyc, gt, mask)
-        print(f"| {label} | {gt.mean[mask].mean():.6f} | {r[0]:.5f} ± {s[0]:.5f} | {row.get('bias_p_sidak', math.nan):.2g} "
-              f"| {verdict} | {row.get('bias_mdb', math.nan):.2%} |", flush=True)
+    print(f"{scene.name} without occluder: Cycles {spp} spp, ground truths {gt_spp} spp (one row, repeated)\n")
+    print("| medium | against | its image mean | Cycles / it | p (Šidák) | verdict | MDB |")
+    print("|---|---|---|---|---|---|---|")
+    for spec in LIT_MEDIA:
+        short = spec.split(":", 1)[1]
+        cyc = cycles.render_random_walk(scene, parse_random_walk(spec), spp, 5)
+        print(f"| `{short}` | (Cycles) | {cyc.mean[cyc.mask].mean():.6f} | | | | |")
+        for label, seed, depth in (("GT", 7, -1), ("GT cut at 256 flights", 8, CAPPED_DEPTH)):
+            gt = ground_truth(scene, spec, gt_spp, seed, max_depth=depth)
+            mask = cyc.mask & gt.mask
+            row, verdict = compare(cyc, gt, mask)
+            r, s = ratio(cyc, gt, mask)
+            print(f"| `{short}` | {label} | {gt.mean[mask].mean():.6f} | {r[0]:.5f} ± {s[0]:.5f} "
+                  f"| {row.get('bias_p_sidak', math.nan):.2g} | {verdict} | {row.get('bias_mdb', math.nan):.2%} |",
+                  flush=True)
 
 
 def main(argv=None) -> int:
