@@ -9,9 +9,11 @@ walk (impl_cycles: 16 independent renders) and three Mitsuba volpath ground trut
 node's remap gives (bssrdf_api.cycles_random_walk): behind Cycles' boundary (GGX refraction in,
 Lambertian out, impl_mitsuba.cycles_boundary), the same with paths cut after Cycles'
 `BSSRDF_MAX_BOUNCES` flights (`max_depth`), and behind an index-matched (null) boundary. Cycles is
-judged against the first by the harness's own bias test (metrics.job.bias_metrics against a noisy
-reference: Welch t per distinct channel, Šidák), with its verdict and MDB (metrics.verdict); the
-other two are given as image-mean ratios over it, ± their standard error.
+judged against the first and the second by the harness's own bias test (metrics.job.bias_metrics
+against a noisy reference: Welch t per distinct channel, Šidák), with its verdict and MDB
+(metrics.verdict); each ground truth and Cycles are given as image-mean ratios over the first, ± their
+standard error. `seeds` measures that test's false-positive rate on independent pairs, `lit` the
+cap (and Anisotropy 0.5) on the fully lit plane at high precision.
 """
 
 from __future__ import annotations
@@ -48,8 +50,9 @@ CAPPED_DEPTH = BSSRDF_MAX_BOUNCES + 1
 def ground_truth(scene, spec, spp, seed, max_depth=-1):
     """The ground truth of `spec`'s medium, one grey render per distinct channel: volpath samples a
     chromatic medium's distances by one channel without spectral MIS, whose weights have no bound
-    (a coloured radius reads R at 0.3 to 0.7 of itself at 2048 spp); light of one channel never meets
-    another's coefficients, so the grey renders are that image."""
+    (the plane's red channel with Radius 1:0.2:0.1 moved by a factor of about 3 between renders at
+    2048 spp); light of one channel never meets another's coefficients, so the grey renders are that
+    image."""
     medium = parse_medium(spec)
     parts = []
     for c in sorted(set(range(3)) if len(set(medium.sigma_t.tolist())) > 1 else [0]):
