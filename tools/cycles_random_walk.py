@@ -12,7 +12,7 @@ Lambertian out, impl_mitsuba.cycles_boundary), the same with paths cut after Cyc
 judged against the first and the second by the harness's own bias test (metrics.job.bias_metrics
 against a noisy reference: Welch t per distinct channel, Šidák), with its verdict and MDB
 (metrics.verdict); each ground truth and Cycles are given as image-mean ratios over the first, ± their
-standard error. `seeds` measures that test's false-positive rate on independent pairs, `lit` the
+standard error; "worst pixel" tests them pixel for pixel (`worst_pixel`). `seeds` measures that test's false-positive rate on independent pairs, `lit` the
 cap (and Anisotropy 0.5) on the fully lit plane at high precision.
 """
 
@@ -23,6 +23,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
+from scipy import stats
 
 import impl_cycles.render as cycles
 from bssrdf_api.cycles_random_walk import BSSRDF_MAX_BOUNCES, parse_random_walk
@@ -30,6 +31,7 @@ from bssrdf_api.scene import load_scene
 from impl_mitsuba.ground_truth import render_ground_truth
 from impl_mitsuba.medium import parse_medium
 from metrics.job import bias_metrics
+from metrics.sidak import sidak_p
 from metrics.verdict import job_verdict
 from tools.cycles_checks import edited_scene
 
@@ -70,6 +72,20 @@ def compare(cyc, gt, mask) -> tuple[dict, str]:
     return row, job_verdict(dict(row, spp=cyc.spp, status="ok")).text
 
 
+def worst_pixel(cyc, gt, mask, chans) -> float:
+    """Pixel for pixel: the Šidák p-value of the largest |t| over the masked pixels and distinct
+    channels, t = (Cycles - GT) / sqrt(both variances), on Student's t with the 16 renders' 15 dof
+    (conservative where the ground truth's variance, of thousands of dof, has a share). A repeated
+    row's variance is its own (`impl_mitsuba.strip`); Šidák holds for correlated pixels."""
+    shared = int(gt.extra.get("strip", {}).get("rows_sharing_samples", 1))
+    d = (cyc.mean - gt.mean)[mask][:, chans]
+    v = (cyc.var + gt.var / shared)[mask][:, chans]
+    keep = v > 0
+    t = np.abs(d[keep]) / np.sqrt(v[keep])
+    p = 2 * stats.t.sf(t, cyc.batches.shape[2] - 1)
+    return sidak_p(float(p.min()), int(keep.sum())) if keep.any() else math.nan
+
+
 def ratio(a, b, mask) -> tuple[np.ndarray, np.ndarray]:
     """Image mean of `a` over that of `b` per channel, and its standard error (both images' variance)."""
     n = mask.sum()
@@ -86,9 +102,9 @@ def channels(spec) -> list[int]:
 
 
 def table(scenes, spp, base_spp, seed) -> None:
-    print("| scene | medium | ch | Cycles / GT | p | verdict | MDB | GT cut at 256 flights / GT | Cycles against "
-          "the cut GT: p | verdict | GT null boundary / GT |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| scene | medium | ch | Cycles / GT | p | verdict | MDB | worst pixel: p | GT cut at 256 flights / GT "
+          "| Cycles against the cut GT: p | verdict | worst pixel: p | GT null boundary / GT |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in scenes:
         scene = load_scene(name).with_resolution(RESOLUTION)
         gt_spp = base_spp * GT_SPP_FACTOR.get(name, 1)
@@ -97,20 +113,23 @@ def table(scenes, spp, base_spp, seed) -> None:
             gt = ground_truth(scene, spec, gt_spp, seed)
             mask = cyc.mask & gt.mask
             row, verdict = compare(cyc, gt, mask)
-            cells = [f"{row.get('bias_p_sidak', math.nan):.3g} | {verdict} | {row.get('bias_mdb', math.nan):.2%}"]
+            chans = channels(spec)
+            cells = [f"{row.get('bias_p_sidak', math.nan):.3g} | {verdict} | {row.get('bias_mdb', math.nan):.2%} "
+                     f"| {worst_pixel(cyc, gt, mask, chans):.3g}"]
             ratios = [ratio(cyc, gt, mask)]
             if "capped" in others:
                 capped = ground_truth(scene, spec, gt_spp, seed + 1, max_depth=CAPPED_DEPTH)
                 ratios.append(ratio(capped, gt, mask))
                 row_c, verdict_c = compare(cyc, capped, mask)
-                cells.append(f"{row_c.get('bias_p_sidak', math.nan):.3g} | {verdict_c}")
+                cells.append(f"{row_c.get('bias_p_sidak', math.nan):.3g} | {verdict_c} "
+                             f"| {worst_pixel(cyc, capped, mask, chans):.3g}")
             else:
                 ratios.append(None)
-                cells.append("– | –")
+                cells.append("– | – | –")
             ratios.append(ratio(ground_truth(scene, spec + ",boundary=null", gt_spp, seed + 2), gt, mask)
                           if "null" in others else None)
             short = spec.split(":", 1)[1]
-            for c in channels(spec):
+            for c in chans:
                 r = ["–" if x is None else f"{x[0][c]:.4f} ± {x[1][c]:.4f}" for x in ratios]
                 print(f"| {name} | `{short}` | {'RGB'[c]} | {r[0]} | {cells[0]} | {r[1]} | {cells[1]} | {r[2]} |",
                       flush=True)
