@@ -128,3 +128,31 @@ def test_a_wrong_mapping_is_detected(plane_pair, mutation):
     else:
         medium = replace(medium, sigma_t=medium.sigma_t / (4 * math.pi))
     assert _p(cyc, _ground_truth(scene, medium)) < 1e-6
+
+
+def test_the_cycles_boundary_refracts_in_and_is_lambertian_out():
+    """impl_mitsuba.cycles_boundary as docs/cycles.md states it: from outside a refraction through the
+    (here smooth) microfacet normal with weight 1 and no reflection; from inside a Lambertian lobe of
+    weight 1 (eval cos/pi outwards, 0 back in)."""
+    import drjit as dr
+    import mitsuba as mi
+    from impl_mitsuba.cycles_boundary import register
+    from impl_mitsuba.variant import choose_variant
+
+    variant, _ = choose_variant()
+    mi.set_variant(variant)
+    bsdf = mi.load_dict({"type": register(variant), "ior": 1.5, "alpha": 0.0})
+    ctx, si = mi.BSDFContext(), dr.zeros(mi.SurfaceInteraction3f)
+    s = math.sqrt(0.5)
+    si.wi = mi.Vector3f(s, 0.0, s)                                          # outside, 45 degrees
+    bs, weight = bsdf.sample(ctx, si, 0.5, mi.Point2f(0.3, 0.7), True)
+    sin_t = s / 1.5                                                         # Snell
+    np.testing.assert_allclose(np.array(bs.wo).ravel(), [-sin_t, 0.0, -math.sqrt(1 - sin_t**2)], atol=1e-3)
+    np.testing.assert_allclose(np.array(weight).ravel(), 1.0)
+    assert np.array(bsdf.eval(ctx, si, mi.Vector3f(0.6, 0.0, 0.8), True)).max() == 0.0   # no reflection, no NEE in
+    si.wi = mi.Vector3f(0.0, 0.0, -1.0)                                     # inside
+    np.testing.assert_allclose(np.array(bsdf.eval(ctx, si, mi.Vector3f(0.6, 0.0, 0.8), True)).ravel(), 0.8 / math.pi,
+                               rtol=1e-6)
+    assert np.array(bsdf.eval(ctx, si, mi.Vector3f(0.6, 0.0, -0.8), True)).max() == 0.0  # nothing reflected back in
+    bs, weight = bsdf.sample(ctx, si, 0.5, mi.Point2f(0.3, 0.7), True)
+    assert np.array(bs.wo).ravel()[2] > 0 and np.allclose(np.array(weight), 1.0)
