@@ -107,7 +107,8 @@ def parse_random_walk(text: str, where: str = "--medium") -> RandomWalkNode:
     """``cycles-random-walk:KEY=VALUE,...`` (`NODE_DEFAULTS`' keys; an input left out takes the node's
     default, as an untouched socket does in Blender); raises `InputError`."""
     if not text.startswith(PREFIX):
-        raise InputError(where, f"{text!r} is not {PREFIX}color=R:G:B,radius=R:G:B,scale=S,ior=I,roughness=A,anisotropy=G")
+        raise InputError(where, f"{text!r} is not "
+                                f"{PREFIX}color=R:G:B,radius=R:G:B,scale=S,ior=I,roughness=A,anisotropy=G")
     fields, given = dict(NODE_DEFAULTS), set()
     body = text[len(PREFIX):]
     for part in body.split(",") if body else ():

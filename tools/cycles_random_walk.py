@@ -11,9 +11,10 @@ Lambertian out, impl_mitsuba.cycles_boundary), the same with paths cut after Cyc
 `BSSRDF_MAX_BOUNCES` flights (`max_depth`), and behind an index-matched (null) boundary. Cycles is
 judged against the first and the second by the harness's own bias test (metrics.job.bias_metrics
 against a noisy reference: Welch t per distinct channel, Šidák), with its verdict and MDB
-(metrics.verdict); each ground truth and Cycles are given as image-mean ratios over the first, ± their
-standard error; "worst pixel" tests them pixel for pixel (`worst_pixel`). `seeds` measures that test's false-positive rate on independent pairs, `lit` the
-cap (and Anisotropy 0.5) on the fully lit plane at high precision.
+(metrics.verdict); each ground truth and Cycles are given as image-mean ratios over the first, ±
+their standard error; "worst pixel" tests them pixel for pixel (`worst_pixel`). `seeds` measures
+that test's false-positive rate on independent pairs, `lit` the cap (and Anisotropy 0.5) on the
+fully lit plane at high precision.
 """
 
 from __future__ import annotations
@@ -152,8 +153,8 @@ def seeds(count, spp, gt_spp) -> None:
         row, verdict = compare(cyc, gt, mask)
         r, s = ratio(cyc, gt, mask)
         alarms += row.get("bias_detected", 0) == 1
-        print(f"| {100 + seed}, {seed} | {r[0]:.4f} ± {s[0]:.4f} | {row.get('bias_p_sidak', math.nan):.3g} | {verdict} |",
-              flush=True)
+        p = row.get("bias_p_sidak", math.nan)
+        print(f"| {100 + seed}, {seed} | {r[0]:.4f} ± {s[0]:.4f} | {p:.3g} | {verdict} |", flush=True)
     print(f"\n{alarms} of {count} pairs raise the alarm at the test's level 1%.")
 
 
