@@ -48,8 +48,7 @@ def sample_values(ctx, strategy, P: np.ndarray, frames: np.ndarray, rng: np.rand
     """
     n = len(P)
     if strategy.peer is not None:
-        ray, contribution, casts, shadow_rays, zero = peer_hits(ctx, strategy.peer, P, frames, rng)
-        return SampleBatch(_per_sample(ray, contribution, n), casts, shadow_rays, zero)
+        return SampleBatch(*peer_hits(ctx, strategy.peer, P, frames, rng))
     P, frames = np.ascontiguousarray(P, dtype=np.float64), np.ascontiguousarray(frames, dtype=np.float64)
     u = rng.random((n, 4))
     pieces = [_spec_values(ctx, strategy, P[lo:lo + SUB_BATCH], frames[lo:lo + SUB_BATCH], u[lo:lo + SUB_BATCH], rng)
@@ -94,7 +93,3 @@ def _sum_hits(ray, weight, f, p, E, n):
             zero += 1
     return values, zero
 
-
-def _per_sample(ray: np.ndarray, contribution: np.ndarray, n: int) -> np.ndarray:
-    """Sum the hits' contributions (h, 3) of each of the n samples: shape (n, 3)."""
-    return np.stack([np.bincount(ray, weights=contribution[:, c], minlength=n) for c in range(3)], axis=1)

@@ -15,6 +15,7 @@ independently of reference/peers.py; only constants and pure math
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from impl_numpy import peer_appleseed, peer_cycles, peer_cycles50, peer_pbrt
 from impl_numpy.irradiance import irradiance
@@ -35,14 +36,12 @@ def _surface(obj, normal: np.ndarray) -> np.ndarray:
 
 
 def peer_hits(ctx, peer: str, P: np.ndarray, frames: np.ndarray, rng: np.random.Generator):
-    """The kept hits of one sample per row of `P` (n, 3) for a named peer.
+    """The value of one sample per row of `P` (n, 3) for a named peer.
 
     Returns
     -------
-    ray : ndarray (h,)
-        The sample of every kept hit.
-    contribution : ndarray (h, 3)
-        Its value, weight f_c E_c / p (0 where p = 0 or is infinite).
+    values : ndarray (n, 3)
+        Each sample's sum over its kept hits of weight f_c E_c / p (0 where p = 0 or is infinite).
     probe_rays, shadow_rays, zero_pdf_hits : int
     """
     module = PEER_MODULES[peer]
@@ -58,8 +57,21 @@ def peer_hits(ctx, peer: str, P: np.ndarray, frames: np.ndarray, rng: np.random.
     ray, x, normal = ray[kept], np.take(x, kept, axis=0), np.take(normal, kept, axis=0)
     E, shadow_rays = irradiance(ctx.shadow, ctx.scene.lights, x, normal)
     f, p = module.weigh(ctx.profile, probes, ray, x - np.take(P, ray, axis=0), normal)
-    usable = (p > 0) & np.isfinite(p)
-    with np.errstate(divide="ignore", invalid="ignore"):  # the rows with p = 0 or inf are dropped
-        contribution = np.where(usable[:, None], (weight / p)[:, None] * f * E, 0.0)
-    zero = int(np.count_nonzero((p == 0) & np.any(f * E > 0, axis=1)))
-    return ray, contribution, casts, shadow_rays, zero
+    values, zero = _sum_hits(ray, weight, f, p, E, n)
+    return values, casts, shadow_rays, zero
+
+
+@njit(cache=True, nogil=True)
+def _sum_hits(ray, weight, f, p, E, n):
+    """Per-sample sums (n, 3) of the hits' weight f_c E_c / p (0 where p = 0, infinite or NaN), and
+    the count of hits with f E > 0 but p = 0."""
+    values = np.zeros((n, 3))
+    zero = 0
+    for i in range(len(ray)):
+        if p[i] > 0 and np.isfinite(p[i]):
+            scale = weight[i] / p[i]
+            for c in range(3):
+                values[ray[i], c] += scale * f[i, c] * E[i, c]
+        elif p[i] == 0 and (f[i, 0] * E[i, 0] > 0 or f[i, 1] * E[i, 1] > 0 or f[i, 2] * E[i, 2] > 0):
+            zero += 1
+    return values, zero
