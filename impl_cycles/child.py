@@ -157,15 +157,16 @@ def render_all(bpy, scene, job, out_dir: Path):
     import numpy as np
 
     w, h = job["camera"]["resolution"]
-    seconds = []
+    seconds = {"wall": [], "cpu": []}  # per render: wall time, and this process's CPU time (all its threads)
     for k, (seed, spp) in enumerate(zip(job["seeds"], job["samples"])):
         scene.cycles.seed = seed
         scene.cycles.samples = spp
         path = out_dir / f"render-{k}.exr"
         scene.render.filepath = str(path)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         bpy.ops.render.render(write_still=True)
-        seconds.append(time.perf_counter() - start)
+        seconds["wall"].append(time.perf_counter() - start)
+        seconds["cpu"].append(time.process_time() - cpu)
         image = bpy.data.images.load(str(path))
         image.colorspace_settings.name = "Non-Color"
         pixels = np.array(image.pixels[:], dtype=np.float32).reshape(h, w, 4)[::-1]  # RGBA

@@ -21,9 +21,9 @@ class CyclesFailed(RuntimeError):
     """The child process exited with an error (its last lines of output are the message)."""
 
 
-def run_child(job: dict, blend: str | None = None, export_samples: int = 0) -> tuple[np.ndarray, list[float]]:
+def run_child(job: dict, blend: str | None = None, export_samples: int = 0) -> tuple[np.ndarray, dict]:
     """Render `job` (impl_cycles.job.scene_job): Cycles' values and coverage (renders, H, W, 4) float64 (RGB,
-    alpha: the object seen) and each render's seconds. With `blend`, the scene is first saved there as a
+    alpha: the object seen) and each render's seconds, {"wall": [...], "cpu": [...]} (the child's CPU time). With `blend`, the scene is first saved there as a
     .blend file set to `export_samples`."""
     with tempfile.TemporaryDirectory(prefix="bssrdf-cycles-") as tmp:
         tmp = Path(tmp)
@@ -33,6 +33,6 @@ def run_child(job: dict, blend: str | None = None, export_samples: int = 0) -> t
             tail = "\n".join((done.stderr or done.stdout).strip().splitlines()[-5:])
             raise CyclesFailed(f"the Cycles process exited with {done.returncode}: {tail}")
         if not job["seeds"]:
-            return np.zeros((0,)), []
+            return np.zeros((0,)), {"wall": [], "cpu": []}
         renders = np.stack([np.load(tmp / f"render-{k}.npy") for k in range(len(job["seeds"]))]).astype(np.float64)
         return renders, json.loads((tmp / "seconds.json").read_text())

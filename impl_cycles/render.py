@@ -98,7 +98,8 @@ def render_material(scene, material: dict, rm_max: float, spp: int, seed: int, t
     b = len(counts)
     var = (dev**2).sum(axis=0) / (b * (b - 1))
     m3 = (dev**3).sum(axis=0) / b**3
-    extra = {"algorithm": ALGORITHM, "render_seconds": float(sum(seconds)), "renders": b, "threads": threads}
+    extra = {"algorithm": ALGORITHM, "render_seconds": float(sum(seconds["wall"])),
+             "render_cpu_seconds": float(sum(seconds["cpu"])), "renders": b, "threads": threads}
     return RenderResult(mean=mean, var=var, mask=mask, spp=int(spp), seconds=time.perf_counter() - start,
                         probe_rays=0, extra=extra, m3=m3, batches=np.moveaxis(x, 0, 2))
 

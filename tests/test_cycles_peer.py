@@ -26,9 +26,10 @@ from scipy import integrate
 
 from bssrdf_api.errors import InputError
 from bssrdf_api.scene import load_scene
-from impl_numpy import render as fast
+from impl_numpy import peer_cycles, render as fast
 from reference import render as ref
 from reference.exact import exact_value
+from reference.peers import area_kernel, cycles_kernel
 from reference.profile import parse_profile
 from reference.strategy import Strategy
 
@@ -78,3 +79,18 @@ def test_with_coloured_radii_only_the_cut_makes_it_unbiased(impl):
     cut = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0-area-cut"), point, 200_000, 3)
     assert (exact[0] - area.value[0]) / area.stderr[0] > 8
     assert np.all(np.abs(cut.value[:2] - exact[:2]) < 4 * cut.stderr[:2])
+
+
+@pytest.mark.parametrize("spec", ["cycles-burley:color=0.8,radius=1:0.2:0.1,scale=1", "skin", "gaussian:v=0.01",
+                                  "cubic:R=0.5"])
+@pytest.mark.parametrize("kernel", [cycles_kernel, area_kernel], ids=["shipped", "area"])
+def test_the_compiled_kernels_are_the_reference_kernels(spec, kernel):
+    """The fast path's compiled ``bssrdf_eval`` / ``bssrdf_pdf`` (impl_numpy/peer_cycles.py) equal
+    `reference.peers`' on radii from 0 to past every Rm (a deterministic check: to 1e-12 relative)."""
+    profile = parse_profile(spec)
+    r = np.concatenate([[0.0], np.geomspace(1e-9, 1.2 * profile.rm_max, 4000)])
+    value, pdf = peer_cycles.eval_kernels(*peer_cycles.lobe_kernels(profile, kernel), r)
+    for k, lobe in enumerate(profile.lobes):
+        want_value, want_pdf = kernel(lobe, r)
+        np.testing.assert_allclose(value[:, k], want_value, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(pdf[:, k], want_pdf, rtol=1e-12, atol=0)
