@@ -2,6 +2,10 @@
 
     python -m tools.stage_costs [SCENE] [PROFILE] [STRATEGY] [--repeats 60] [--samples 8192]
 
+A peer strategy (``cycles-5.0``, ...) is timed in its own stages (`impl_numpy.peers.peer_hits`: the
+peer's ``sample_probes``, ``select`` as ``select_hits``, ``weigh``); `STAGE_GROUPS` names the stages both
+paths share, so that two strategies' costs compare stage by stage (`stage_groups`).
+
 `--samples 16` shows a batch's fixed cost (the line "sample_values, us per call").
 
 Every stage function is wrapped with `time.thread_time()` around its call (the wrapper's own cost,
@@ -23,6 +27,7 @@ import impl_numpy.density as density
 import impl_numpy.estimator as estimator
 import impl_numpy.irradiance as irradiance
 import impl_numpy.multi_hit as multi_hit
+import impl_numpy.peers as peers
 import impl_numpy.probes as probes
 from bssrdf_api.scene import load_scene
 from impl_numpy.bench import DEFAULT
@@ -39,7 +44,15 @@ STAGES = [(estimator, "sample_probes", None), (probes, "_choices", "sample_probe
           (multi_hit, "_wrong_parity", "probe_hits"), (estimator, "select_hits", None),
           (estimator, "irradiance", None), (irradiance, "_shadow_rays", "irradiance"),
           (density, "hit_geometry", None), (density, "mis_terms", None), (density, "single_terms", None),
-          (estimator, "_sum_hits", None)]
+          (estimator, "_sum_hits", None), (peers, "probe_hits", None), (peers, "irradiance", None),
+          (peers, "_sum_hits", None)]
+# the peer module's own stages, (attribute, label): `peer_hits` calls them on the module
+PEER_STAGES = [("sample_probes", "sample_probes"), ("select", "select_hits"), ("weigh", "weigh")]
+# stages by what they do, in both paths: a SPEC strategy's hit_geometry + mis_terms is a peer's weigh
+STAGE_GROUPS = {"probe sampling": ("sample_probes",), "Embree traversal": ("probe_hits",),
+                "hit selection": ("select_hits",), "irradiance": ("irradiance",),
+                "weighing": ("hit_geometry", "mis_terms", "single_terms", "weigh"), "sum": ("_sum_hits",),
+                "glue": ("sample_values glue",)}
 
 
 def _timed(function, label, totals):
@@ -60,12 +73,23 @@ def stage_costs(scene_name: str, profile_spec: str, strategy: Strategy, repeats:
     P, frames = points[mask][rows], probes.shading_frames(normals[mask][rows])
     estimator.sample_values(ctx, strategy, P, frames, rng)  # compiles, or loads numba's cache
     totals = collections.Counter()
-    for module, name, _ in STAGES:
-        setattr(module, name, _timed(getattr(module, name), name, totals))
-    start = time.thread_time()
-    for _ in range(repeats):
-        estimator.sample_values(ctx, strategy, P, frames, rng)
-    totals["sample_values"] = time.thread_time() - start
+    wrapped = [(module, name, name) for module, name, _ in STAGES]
+    if strategy.peer is not None:
+        wrapped += [(peers.PEER_MODULES[strategy.peer], name, label) for name, label in PEER_STAGES]
+    originals = [(module, name, getattr(module, name)) for module, name, _ in wrapped]
+    try:
+        for module, name, label in wrapped:
+            setattr(module, name, _timed(getattr(module, name), label, totals))
+        start = time.thread_time()
+        for _ in range(repeats):
+            estimator.sample_values(ctx, strategy, P, frames, rng)
+        totals["sample_values"] = time.thread_time() - start
+    finally:  # the stages unwrapped again: a caller in the same process times them as they are
+        for module, name, function in originals:
+            if isinstance(module, type(estimator)):
+                setattr(module, name, function)
+            else:
+                delattr(module, name)  # a peer object's bound method, back to its class's
     moments, values = PixelMoments(np.arange(32), 256 * (repeats + 1)), rng.random((32, 256, 3))
     moments.add(values)  # compiles, or loads numba's cache
     start = time.thread_time()
@@ -75,9 +99,15 @@ def stage_costs(scene_name: str, profile_spec: str, strategy: Strategy, repeats:
     ns = {k: v / repeats / samples * 1e9 for k, v in totals.items() if v > 0}
     for parent in {p for *_, p in STAGES if p}:
         ns[f"{parent} glue"] = ns[parent] - sum(ns.get(n, 0.0) for _, n, p in STAGES if p == parent)
-    top = [n for _, n, p in STAGES if p is None]
+    top = dict.fromkeys([n for _, n, p in STAGES if p is None] + [label for _, label in PEER_STAGES])
     ns["sample_values glue"] = ns["sample_values"] - sum(ns.get(n, 0.0) for n in top)
     return ns
+
+
+def stage_groups(ns: dict) -> dict:
+    """`stage_costs`' ns per sample summed by `STAGE_GROUPS`, and "total" (the whole call)."""
+    groups = {group: sum(ns.get(n, 0.0) for n in names) for group, names in STAGE_GROUPS.items()}
+    return {**groups, "total": ns["sample_values"]}
 
 
 def main() -> None:
