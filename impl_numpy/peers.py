@@ -27,14 +27,6 @@ PEER_MODULES = {"pbrt-v3": peer_pbrt, "cycles-2.8": peer_cycles, "appleseed": pe
                 "cycles-5.0-area-cut": peer_cycles50.AREA_CUT}
 
 
-def _surface(obj, normal: np.ndarray) -> np.ndarray:
-    """Hits on the object's surface: a half-space's mesh is a box whose top face alone is surface
-    (pbrt's and appleseed's probes reach up to 1.05 Rm_max, and may touch the box's other faces)."""
-    if isinstance(obj, HalfSpace):
-        return normal[:, 2] > 0.5
-    return np.ones(len(normal), dtype=bool)
-
-
 def peer_hits(ctx, peer: str, P: np.ndarray, frames: np.ndarray, rng: np.random.Generator):
     """The value of one sample per row of `P` (n, 3) for a named peer.
 
@@ -47,18 +39,37 @@ def peer_hits(ctx, peer: str, P: np.ndarray, frames: np.ndarray, rng: np.random.
     module = PEER_MODULES[peer]
     n = len(P)
     probes = module.sample_probes(ctx.profile, P, frames, rng)
-    alive = np.nonzero(probes.alive)[0]
-    ray, x, _, normal, casts = probe_hits(ctx.object, probes.start[alive], probes.direction[alive],
-                                          probes.length[alive])
-    ray = alive[ray]
-    on = _surface(ctx.scene.object, normal)
-    ray, x, normal = ray[on], np.compress(on, x, axis=0), np.compress(on, normal, axis=0)
+    if probes.alive.all():  # Cycles rejects no sample: no copies
+        ray, x, _, normal, casts = probe_hits(ctx.object, probes.start, probes.direction, probes.length)
+    else:
+        alive = np.nonzero(probes.alive)[0]
+        ray, x, _, normal, casts = probe_hits(ctx.object, probes.start[alive], probes.direction[alive],
+                                              probes.length[alive])
+        ray = alive[ray]
+    if isinstance(ctx.scene.object, HalfSpace):  # its mesh is a box whose top face alone is surface (pbrt's
+        on = normal[:, 2] > 0.5                     # and appleseed's probes reach 1.05 Rm_max: other faces)
+        ray, x, normal = ray[on], np.compress(on, x, axis=0), np.compress(on, normal, axis=0)
     kept, weight = module.select(probes, ray, normal, n, rng)
-    ray, x, normal = ray[kept], np.take(x, kept, axis=0), np.take(normal, kept, axis=0)
+    ray, x, normal, offset = _gather(kept, ray, x, normal, np.ascontiguousarray(P, dtype=np.float64))
     E, shadow_rays = irradiance(ctx.shadow, ctx.scene.lights, x, normal)
-    f, p = module.weigh(ctx.profile, probes, ray, x - np.take(P, ray, axis=0), normal)
+    f, p = module.weigh(ctx.profile, probes, ray, offset, normal)
     values, zero = _sum_hits(ray, weight, f, p, E, n)
     return values, casts, shadow_rays, zero
+
+
+@njit(cache=True, nogil=True)
+def _gather(kept, ray, x, normal, P):
+    """The kept hits' samples, points and normals, and their offsets x - P of their samples, in one pass."""
+    h = len(kept)
+    ray_k, x_k, normal_k, offset = np.empty(h, np.int64), np.empty((h, 3)), np.empty((h, 3)), np.empty((h, 3))
+    for i in range(h):
+        j = kept[i]
+        s = ray[j]
+        ray_k[i] = s
+        for c in range(3):
+            x_k[i, c], normal_k[i, c] = x[j, c], normal[j, c]
+            offset[i, c] = x[j, c] - P[s, c]
+    return ray_k, x_k, normal_k, offset
 
 
 @njit(cache=True, nogil=True)
