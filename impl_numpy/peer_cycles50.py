@@ -1,15 +1,54 @@
 """Cycles 5.0's disk probe on Embree (integrator/subsurface_disk.h, closure/bssrdf.h; docs/cycles.md):
 Cycles 2.8's (`impl_numpy.peer_cycles`) with the channel picked uniformly and the pdf the mean over
-channels (`reference.peers.cycles_channel_pmf`), for the Subsurface Scattering node's profiles.
+channels (`reference.peers.cycles_channel_pmf`), for the Subsurface Scattering node's profiles, and one
+of the <= 4 hits resampled by its weight (``average`` over the channels of eval / pdf x axis weight,
+without the Color) and lit alone, its value times the weights' sum over its own
+(`reference.peers.cycles_resample`).
 `AREA`: the same with Burley's eval and pdf as area densities (`reference.peers.area_kernel`);
-`AREA_CUT`: besides, a channel's pdf left out where the hit lies beyond its Rm (unbiased). Cycles resamples one of its <= 4 hits by weight; the
-sum of the reservoir's weights kept here has the same expectation.
+`AREA_CUT`: besides, a channel's pdf left out where the hit lies beyond its Rm (unbiased).
 """
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+from numba import njit
+
 from impl_numpy import peer_cycles
-from reference.peers import area_kernel, cycles_channel_pmf, cycles_kernel
+from reference.peers import area_kernel, cycles_channel_lobes, cycles_channel_pmf, cycles_kernel
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _resample(ray, offset, p, weight, form, param, rm, channel_lobe, u):
+    """Per sample (its hits consecutive in `ray`), the hit whose running sum of sample weights first
+    exceeds u S, S their total, and its factor S / its sample weight; none where S = 0."""
+    h = len(ray)
+    chosen, factor, s = np.empty(h, np.int64), np.empty(h), np.zeros(h)
+    m = start = 0
+    while start < h:
+        end = start + 1
+        while end < h and ray[end] == ray[start]:
+            end += 1
+        total = 0.0
+        for i in range(start, end):
+            if p[i] > 0 and np.isfinite(p[i]):  # Cycles: eval / pdf, 0 where the pdf is 0
+                d = math.sqrt(offset[i, 0] ** 2 + offset[i, 1] ** 2 + offset[i, 2] ** 2)
+                e = 0.0
+                for c in range(3):
+                    k = channel_lobe[c]
+                    e += peer_cycles._eval(form[k], param[k], rm[k], d)
+                s[i] = e / 3.0 * weight[i] / p[i]
+            total += s[i]
+        target, running = u[ray[start]] * total, 0.0
+        for i in range(start, end):
+            running += s[i]
+            if total > 0 and target < running:
+                chosen[m], factor[m] = i, total / s[i]
+                m += 1
+                break
+        start = end
+    return chosen[:m], factor[:m]
 
 
 class CyclesDisk:
@@ -27,6 +66,11 @@ class CyclesDisk:
     def weigh(self, profile, probes, ray, offset, normal):
         return peer_cycles.weigh(profile, probes, ray, offset, normal, pmf=cycles_channel_pmf(profile),
                                  kernel=self.kernel, cut=self.cut)
+
+    def resample(self, profile, ray, offset, p, weight, n, rng):
+        """The kept hit of each sample and its factor S / s (one uniform per sample)."""
+        form, param, rm, _ = peer_cycles.lobe_kernels(profile, self.kernel)
+        return _resample(ray, offset, p, weight, form, param, rm, cycles_channel_lobes(profile), rng.random(n))
 
 
 SHIPPED = CyclesDisk(cycles_kernel)

@@ -5,7 +5,9 @@ Each peer module (peer_pbrt, peer_cycles, peer_appleseed) gives
 - ``sample_probes(profile, P, frames, rng) -> PeerProbes``: its probe segments;
 - ``select(probes, ray, normal, n, rng) -> (kept, weight)``: its hit choice;
 - ``weigh(profile, probes, ray, x - P, normal) -> (f (h, 3), p (h,))``: the value of a
-  kept hit is ``weight f_c E_c / p``.
+  kept hit is ``weight f_c E_c / p``;
+- optionally ``resample(profile, ray, x - P, p, weight, n, rng) -> (chosen, factor)``: a second
+  choice among the kept hits before any is lit (Cycles 5.0), their weight times `factor`.
 
 They follow the published formulas (docs/peers-sources.md) and are written
 independently of reference/peers.py; only constants and pure math
@@ -51,8 +53,13 @@ def peer_hits(ctx, peer: str, P: np.ndarray, frames: np.ndarray, rng: np.random.
         ray, x, normal = ray[on], np.compress(on, x, axis=0), np.compress(on, normal, axis=0)
     kept, weight = module.select(probes, ray, normal, n, rng)
     ray, x, normal, offset = _gather(kept, ray, x, normal, np.ascontiguousarray(P, dtype=np.float64))
-    E, shadow_rays = irradiance(ctx.shadow, ctx.scene.lights, x, normal)
     f, p = module.weigh(ctx.profile, probes, ray, offset, normal)
+    resample = getattr(module, "resample", None)
+    if resample is not None:  # Cycles 5.0: one kept hit per sample, by its weight, and only it is lit
+        chosen, factor = resample(ctx.profile, ray, offset, p, weight, n, rng)
+        ray, x, normal, f, p = ray[chosen], x[chosen], normal[chosen], f[chosen], p[chosen]
+        weight = weight[chosen] * factor
+    E, shadow_rays = irradiance(ctx.shadow, ctx.scene.lights, x, normal)
     values, zero = _sum_hits(ray, weight, f, p, E, n)
     return values, casts, shadow_rays, zero
 

@@ -22,7 +22,7 @@ from scipy import optimize
 from reference.frame import cycles_basis, orthonormal_basis
 from reference.lighting import irradiance
 from reference.lobes import BurleyLobe, GaussianLobe
-from reference.probe import choose_index, lobe_integrand, probe_crossings, sample_radii, select_hits
+from reference.probe import choose_index, kept_hits, lobe_integrand, probe_crossings, sample_radii, select_hits
 from reference.profile import Profile
 from bssrdf_api.errors import InputError
 
@@ -128,13 +128,14 @@ def cycles_kernel(lobe, r) -> tuple[np.ndarray, np.ndarray]:
     return value, value
 
 
-def cycles_28(scene, profile, p, n, spp, rng, q=None, kernel=None, cut=False):
+def cycles_28(scene, profile, p, n, spp, rng, q=None, kernel=None, cut=False, resample=False):
     """Cycles 2.8 subsurface_scatter_disk / subsurface_scatter_eval (kernel_subsurface.h).
 
     Frame make_orthonormals(Ng); axis 1/2, 1/4, 1/4; closure (our lobe) by its mean
     weight; r from the lobe truncated at its Rm; each of <= 4 hits weighted by
     sum_k w K_k(d) / sum_k q_k K_k(r) x pi_a |a.n| / sum_b (pi_b |b.n|)^2 (power
-    heuristic on the axis pick alone); r is the sampled radius, for every lobe.
+    heuristic on the axis pick alone); r is the sampled radius, for every lobe. With `resample`
+    (Cycles 5.0), one of the kept hits is kept instead of their sum (`cycles_resample`).
     """
     frame = _frame(n, cycles_basis)
     q = profile.weights.mean(axis=1) / profile.weights.mean(axis=1).sum() if q is None else q
@@ -159,7 +160,28 @@ def cycles_28(scene, profile, p, n, spp, rng, q=None, kernel=None, cut=False):
     else:
         density = (pdfs @ q)[:, None] / np.where(mis > 0, mis, np.inf)
     per_hit = _ratio(numerator, density, valid)
-    return select_hits(per_hit, valid, "reservoir-4", rng.random(valid.shape))
+    keys = rng.random(valid.shape)
+    if resample:
+        channel_eval = evals[..., cycles_channel_lobes(profile)]                     # (spp, h, 3), no Color
+        chosen, scale = kept_hits(valid, "reservoir-4", keys)
+        return cycles_resample(per_hit, _ratio(channel_eval, density, valid).mean(axis=-1), chosen, scale,
+                               rng.random(spp))
+    return select_hits(per_hit, valid, "reservoir-4", keys)
+
+
+def cycles_resample(per_hit, sample_weight, chosen, scale, u) -> np.ndarray:
+    """Cycles 5.0's resampling (subsurface_disk.h): of the `chosen` hits (spp, h), the first whose running
+    sum of ``sample_weight`` (``average(weight)``, the channels' eval / pdf x axis weight) exceeds u
+    times their total S, its value times S / its sample weight, times the reservoir's `scale`; none
+    where S = 0. Same expectation as the sum of the kept hits, not the same variance."""
+    s = np.where(chosen, sample_weight, 0.0)
+    total, running = s.sum(axis=1), np.cumsum(s, axis=1)
+    pick = np.argmax(u[:, None] * total[:, None] < running, axis=1)
+    rows = np.arange(len(u))
+    found = (total > 0) & (u * total < running[rows, pick])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = np.where(found, total / s[rows, pick], 0.0) * scale
+    return np.where(found[:, None], per_hit[rows, pick] * factor[:, None], 0.0)
 
 
 # --- Cycles 5.0 --------------------------------------------------------------------------------
@@ -176,15 +198,21 @@ def cycles_channel_pmf(profile: Profile) -> np.ndarray:
     return np.array([np.count_nonzero(d == lobe.d) for lobe in profile.lobes]) / len(d)
 
 
+def cycles_channel_lobes(profile: Profile) -> np.ndarray:
+    """The lobe of each channel of a `cycles-burley` profile (the one with the channel's d), shape (3,)."""
+    d = profile.cycles.d()
+    return np.array([next(k for k, lobe in enumerate(profile.lobes) if lobe.d == d_c) for d_c in d])
+
+
 def cycles_50(scene, profile, p, n, spp, rng):
     """Cycles 5.0 ``subsurface_disk`` (integrator/subsurface_disk.h, closure/bssrdf.h; blender/cycles 97dbe6f).
 
     Cycles 2.8's disk probe (`cycles_28`: frame, axes, <= 4 hits, the power heuristic on the axis pick
     alone, no ``|x - P| < Rm`` cut, Burley's radial K) with the channel picked uniformly and the pdf the
-    mean over channels (`cycles_channel_pmf`). Cycles resamples one of its <= 4 hits by weight; the sum
-    of their weights kept here has the same expectation.
+    mean over channels (`cycles_channel_pmf`), and one of the <= 4 hits resampled by its weight and lit
+    alone (`cycles_resample`).
     """
-    return cycles_28(scene, profile, p, n, spp, rng, q=cycles_channel_pmf(profile))
+    return cycles_28(scene, profile, p, n, spp, rng, q=cycles_channel_pmf(profile), resample=True)
 
 
 def area_kernel(lobe, r) -> tuple[np.ndarray, np.ndarray]:
@@ -196,14 +224,15 @@ def area_kernel(lobe, r) -> tuple[np.ndarray, np.ndarray]:
 
 def cycles_50_area(scene, profile, p, n, spp, rng):
     """`cycles_50` with one step corrected: eval and pdf as area densities (docs/cycles.md)."""
-    return cycles_28(scene, profile, p, n, spp, rng, q=cycles_channel_pmf(profile), kernel=area_kernel)
+    return cycles_28(scene, profile, p, n, spp, rng, q=cycles_channel_pmf(profile), kernel=area_kernel, resample=True)
 
 
 def cycles_50_area_cut(scene, profile, p, n, spp, rng):
     """`cycles_50_area` with the second step corrected: the pdf of a channel whose probe sphere cannot
     hold x (``|x - P| >= Rm_k``) left out, as in SPEC §3's p(x). Unbiased: the axis weight
     ``pick_a |a . n| / sum_b (pick_b |b . n|)^2`` depends on x alone, so it sums to 1 over the axes."""
-    return cycles_28(scene, profile, p, n, spp, rng, q=cycles_channel_pmf(profile), kernel=area_kernel, cut=True)
+    return cycles_28(scene, profile, p, n, spp, rng, q=cycles_channel_pmf(profile), kernel=area_kernel, cut=True,
+                     resample=True)
 
 
 # --- appleseed ---------------------------------------------------------------------------------

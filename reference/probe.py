@@ -59,22 +59,25 @@ def lobe_integrand(scene, profile, p, hits, normals, valid) -> np.ndarray:
     return r_lobes[..., None] * profile.weights * e[..., None, :]
 
 
-def select_hits(per_hit, valid, mode: str, keys) -> np.ndarray:
-    """Combine the hits of each probe segment (SPEC §3 hit modes), shape (spp, 3).
-
-    ``all`` sums every hit; ``uniform-one`` keeps one valid hit chosen uniformly,
-    times their count n; ``reservoir-4`` keeps min(n, 4) hits chosen uniformly,
-    times n / min(n, 4). `keys` holds one uniform per hit, shape (spp, hits).
-    """
+def kept_hits(valid, mode: str, keys) -> tuple[np.ndarray, np.ndarray]:
+    """The hits a hit mode keeps (spp, hits) and their weight per sample (spp,): ``all`` every valid hit,
+    weight 1; ``uniform-one`` one valid hit chosen uniformly, weight their count n; ``reservoir-4``
+    min(n, 4) hits chosen uniformly, weight n / min(n, 4). `keys` holds one uniform per hit."""
     n = valid.sum(axis=1)
     if mode == "all":
-        return per_hit.sum(axis=1)
+        return valid, np.ones(len(valid))
     keep = 1 if mode == "uniform-one" else 4
     # A uniformly random subset of size min(n, keep): the valid hits with the smallest keys.
     keys = np.where(valid, keys, np.inf)
     rank = np.argsort(np.argsort(keys, axis=1), axis=1)
-    chosen = valid & (rank < keep)
     m = np.minimum(n, keep)
     with np.errstate(divide="ignore", invalid="ignore"):
-        scale = np.where(m > 0, n / np.maximum(m, 1), 0.0)
+        return valid & (rank < keep), np.where(m > 0, n / np.maximum(m, 1), 0.0)
+
+
+def select_hits(per_hit, valid, mode: str, keys) -> np.ndarray:
+    """Combine the hits of each probe segment (SPEC §3 hit modes, `kept_hits`), shape (spp, 3)."""
+    if mode == "all":
+        return per_hit.sum(axis=1)
+    chosen, scale = kept_hits(valid, mode, keys)
     return (per_hit * chosen[..., None]).sum(axis=1) * scale[:, None]

@@ -5,7 +5,7 @@ Per scene of `suites/cycles.toml`, on its first (grey) profile, 16 x 16 pixels, 
 - the marginal CPU time per sample of real Cycles (`impl_cycles`: its renders' CPU time, without
   Blender's start-up and scene build), of the fast path's ``mis-uniform/mis/all`` and of our model
   ``cycles-5.0`` (their tile jobs' CPU time): the difference between `HIGH` and `LOW` spp over the
-  difference in samples;
+  difference in samples, each time the least of a few interleaved rounds;
 - TTUV, time to unit variance: that time per sample x the per-sample variance of the pixel values
   (the variance of the mean x spp, averaged over the seen pixels and channels, at `HIGH` spp);
 - the two targets as ratios: ``fast_over_cycles`` (at most 1) and ``model_over_fast`` (at most 1.25);
@@ -36,14 +36,26 @@ SUITE = tomllib.loads((Path(__file__).parents[2] / "suites" / "cycles.toml").rea
 PROFILE = SUITE["profiles"][0]
 FAST, MODEL = "mis-uniform/mis/all", "cycles-5.0"
 LOW, HIGH, PIXELS = 256, 4096, 16
+CYCLES_ROUNDS, FAST_ROUNDS = 2, 3
 MODEL_TARGET = 1.25  # issue 28: cycles-5.0 within 1.25x of mis-uniform/mis/all
 
 
-def _marginal(render, low: int, high: int):
-    """Marginal seconds per sample between two spp, and the per-sample variance at the higher."""
-    (t0, n0, _), (t1, n1, result) = render(low), render(high)
-    seen = result.mask
-    return (t1 - t0) / (n1 - n0), float(np.mean(result.var[seen]) * result.spp)
+def _marginal(runs: dict, low: int, high: int, rounds: int) -> dict:
+    """Per run: the marginal seconds per sample between `low` and `high` spp (each the least CPU time of
+    `rounds`, the runs interleaved: the rounds least disturbed by other work), and the per-sample
+    variance at `high`."""
+    best = {}
+    for _ in range(rounds):
+        for key, run in runs.items():
+            for spp in (low, high):
+                seconds, samples, result = run(spp)
+                if (key, spp) not in best or seconds < best[key, spp][0]:
+                    best[key, spp] = seconds, samples, result
+    out = {}
+    for key in runs:
+        (t0, n0, _), (t1, n1, result) = best[key, low], best[key, high]
+        out[key] = (t1 - t0) / (n1 - n0), float(np.mean(result.var[result.mask]) * result.spp)
+    return out
 
 
 def _cycles(scene, profile):
@@ -76,9 +88,8 @@ def _costliest(slow: dict, fast: dict) -> str:
 def measure(scene_name: str, low: int, high: int, pixels: int, repeats: int) -> dict:
     """Every figure of one scene (module docstring)."""
     scene, profile = load_scene(scene_name).with_resolution((pixels, pixels)), parse_profile(PROFILE)
-    times = {"cycles": _marginal(_cycles(scene, profile), low, high)}
-    for name in (FAST, MODEL):
-        times[name] = _marginal(_fast(scene, profile, name), low, high)
+    times = _marginal({"cycles": _cycles(scene, profile)}, low, high, CYCLES_ROUNDS)
+    times.update(_marginal({name: _fast(scene, profile, name) for name in (FAST, MODEL)}, low, high, FAST_ROUNDS))
     stages = {name: stage_groups(stage_costs(scene_name, PROFILE, Strategy.parse(name), repeats))
               for name in (FAST, MODEL)}
     out = {"profile": PROFILE, "low_spp": low, "high_spp": high}
