@@ -26,7 +26,8 @@ from scipy import integrate
 
 from bssrdf_api.errors import InputError
 from bssrdf_api.scene import load_scene
-from impl_numpy import peer_cycles, render as fast
+from impl_numpy import peer_cycles, peer_cycles50, render as fast
+from reference import peers as reference_peers
 from reference import render as ref
 from reference.exact import exact_value
 from reference.peers import area_kernel, cycles_kernel
@@ -94,3 +95,27 @@ def test_the_compiled_kernels_are_the_reference_kernels(spec, kernel):
         want_value, want_pdf = kernel(lobe, r)
         np.testing.assert_allclose(value[:, k], want_value, rtol=1e-12, atol=0)
         np.testing.assert_allclose(pdf[:, k], want_pdf, rtol=1e-12, atol=0)
+
+
+def _sum_of_kept_hits(impl, monkeypatch, profile):
+    """`cycles-5.0` with the resampling mutated away: the sum of the <= 4 kept hits (same expectation)."""
+    if impl is fast:
+        monkeypatch.setattr(peer_cycles50.SHIPPED, "resample", None, raising=False)
+    else:
+        monkeypatch.setattr(reference_peers, "cycles_50", lambda *a: reference_peers.cycles_28(
+            *a, q=reference_peers.cycles_channel_pmf(profile)))
+
+
+@pytest.mark.parametrize("impl", [ref, fast], ids=["reference", "embree"])
+def test_one_kept_hit_is_resampled_and_lit(impl, monkeypatch):
+    """Cycles 5.0 lights one of its kept hits, chosen by weight (subsurface_disk.h), not their sum: at
+    POINT of the slab lit from behind, the N probe crosses the unlit front face and the lit back face,
+    and the per-sample variance is 4.13-4.21 times the sum's (6 seeds x both implementations, 100 000
+    samples each); the test wants more than 3 (the sum itself, the mutation, gives 1) and the same
+    expectation (z < 4, two-sided false-positive rate 6e-5)."""
+    scene, profile = load_scene("slab"), parse_profile(SPEC)
+    one = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0"), POINT, 100_000, 5)
+    _sum_of_kept_hits(impl, monkeypatch, profile)
+    both = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0"), POINT, 100_000, 5)
+    assert (one.stderr[0] / both.stderr[0]) ** 2 > 3
+    assert abs(one.value[0] - both.value[0]) < 4 * math.hypot(one.stderr[0], both.stderr[0])
