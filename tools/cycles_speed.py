@@ -87,12 +87,14 @@ def _costliest(slow: dict, fast: dict) -> str:
     return max((g for g in slow if g != "total"), key=lambda g: slow[g] - fast.get(g, 0.0))
 
 
-def measure(scene_name: str, low: int = LOW, high: int = HIGH, pixels: int = PIXELS, repeats: int = 5) -> dict:
-    """Every figure of one scene (module docstring); `repeats` the stage timings' calls per strategy."""
+def measure(scene_name: str, low: int = LOW, high: int = HIGH, pixels: int = PIXELS, repeats: int = 5,
+            points: int = 8192, rounds: tuple[int, int] = (CYCLES_ROUNDS, FAST_ROUNDS)) -> dict:
+    """Every figure of one scene (module docstring); `repeats` calls on `points` shading points per
+    strategy for the stage timings, `rounds` those of Cycles and of the fast path."""
     scene, profile = load_scene(scene_name).with_resolution((pixels, pixels)), parse_profile(PROFILE)
-    times = _marginal({"cycles": _cycles(scene, profile)}, low, high, CYCLES_ROUNDS)
-    times.update(_marginal({name: _fast(scene, profile, name) for name in (FAST, MODEL)}, low, high, FAST_ROUNDS))
-    stages = {name: stage_groups(stage_costs(scene_name, PROFILE, Strategy.parse(name), repeats))
+    times = _marginal({"cycles": _cycles(scene, profile)}, low, high, rounds[0])
+    times.update(_marginal({name: _fast(scene, profile, name) for name in (FAST, MODEL)}, low, high, rounds[1]))
+    stages = {name: stage_groups(stage_costs(scene_name, PROFILE, Strategy.parse(name), repeats, points))
               for name in (FAST, MODEL)}
     out = {"profile": PROFILE, "low_spp": low, "high_spp": high}
     for key, (seconds, variance) in times.items():

@@ -20,7 +20,7 @@ def test_cycles_beside_the_fast_path(benchmark, scene_name):
     reason = unavailable()
     if reason is not None:
         pytest.skip(f"real Cycles cannot run here: {reason}")
-    args = (16, 32, 4, 1) if benchmark.disabled else ()
+    args = (16, 32, 4, 1, 512, (1, 1)) if benchmark.disabled else ()
     figures = benchmark.pedantic(lambda: measure(scene_name, *args), rounds=1, iterations=1)
     benchmark.extra_info.update(figures)
     assert all(np.isfinite(figures[f"{k}_ttuv_us"]) for k in ("cycles", FAST, MODEL)), figures
