@@ -71,11 +71,13 @@ def _eval(form, p, rm, r):
     """One lobe's ``bssrdf_eval`` at r (0 from Rm on)."""
     if not r < rm:
         return 0.0
-    if form == RADIAL_BURLEY:
-        return (math.exp(-r / p) + math.exp(-r / (3.0 * p))) / (4.0 * p)
+    if form == RADIAL_BURLEY:  # e^{-r/d} = (e^{-r/3d})^3: one exp
+        t = math.exp(-r / (3.0 * p))
+        return (t * t * t + t) / (4.0 * p)
     if form == BURLEY:
         x = max(r, 1e-200 * p)
-        return (math.exp(-x / p) + math.exp(-x / (3.0 * p))) / (8.0 * math.pi * p * x)
+        t = math.exp(-x / (3.0 * p))
+        return (t * t * t + t) / (8.0 * math.pi * p * x)
     if form == GAUSSIAN:
         return math.exp(-r * r / (2.0 * p)) / (2.0 * math.pi * p)
     w = p - r

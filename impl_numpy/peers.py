@@ -6,7 +6,7 @@ Each peer module (peer_pbrt, peer_cycles, peer_appleseed) gives
 - ``select(probes, ray, normal, n, rng) -> (kept, weight)``: its hit choice;
 - ``weigh(profile, probes, ray, x - P, normal) -> (f (h, 3), p (h,))``: the value of a
   kept hit is ``weight f_c E_c / p``;
-- optionally ``resample(profile, ray, x - P, p, weight, n, rng) -> (chosen, factor)``: a second
+- optionally ``resample(profile, ray, x - P, f, p, weight, n, rng) -> (chosen, factor)``: a second
   choice among the kept hits before any is lit (Cycles 5.0), their weight times `factor`.
 
 They follow the published formulas (docs/peers-sources.md) and are written
@@ -56,7 +56,7 @@ def peer_hits(ctx, peer: str, P: np.ndarray, frames: np.ndarray, rng: np.random.
     f, p = module.weigh(ctx.profile, probes, ray, offset, normal)
     resample = getattr(module, "resample", None)
     if resample is not None:  # Cycles 5.0: one kept hit per sample, by its weight, and only it is lit
-        chosen, factor = resample(ctx.profile, ray, offset, p, weight, n, rng)
+        chosen, factor = resample(ctx.profile, ray, offset, f, p, weight, n, rng)
         ray, x, normal, f, p = ray[chosen], x[chosen], normal[chosen], f[chosen], p[chosen]
         weight = weight[chosen] * factor
     E, shadow_rays = irradiance(ctx.shadow, ctx.scene.lights, x, normal)

@@ -3,7 +3,7 @@
     python -m tools.stage_costs [SCENE] [PROFILE] [STRATEGY] [--repeats 60] [--samples 8192]
 
 A peer strategy (``cycles-5.0``, ...) is timed in its own stages (`impl_numpy.peers.peer_hits`: the
-peer's ``sample_probes``, ``select`` as ``select_hits``, ``weigh``); `STAGE_GROUPS` names the stages both
+peer's ``sample_probes``, ``select`` as ``select_hits``, ``weigh``, ``resample``); `STAGE_GROUPS` names the stages both
 paths share, so that two strategies' costs compare stage by stage (`stage_groups`).
 
 `--samples 16` shows a batch's fixed cost (the line "sample_values, us per call").
@@ -47,10 +47,11 @@ STAGES = [(estimator, "sample_probes", None), (probes, "_choices", "sample_probe
           (estimator, "_sum_hits", None), (peers, "probe_hits", None), (peers, "irradiance", None),
           (peers, "_sum_hits", None)]
 # the peer module's own stages, (attribute, label): `peer_hits` calls them on the module
-PEER_STAGES = [("sample_probes", "sample_probes"), ("select", "select_hits"), ("weigh", "weigh")]
+PEER_STAGES = [("sample_probes", "sample_probes"), ("select", "select_hits"), ("weigh", "weigh"),
+               ("resample", "resample")]
 # stages by what they do, in both paths: a SPEC strategy's hit_geometry + mis_terms is a peer's weigh
 STAGE_GROUPS = {"probe sampling": ("sample_probes",), "Embree traversal": ("probe_hits",),
-                "hit selection": ("select_hits",), "irradiance": ("irradiance",),
+                "hit selection": ("select_hits", "resample"), "irradiance": ("irradiance",),
                 "weighing": ("hit_geometry", "mis_terms", "single_terms", "weigh"), "sum": ("_sum_hits",),
                 "glue": ("sample_values glue",)}
 
@@ -75,7 +76,8 @@ def stage_costs(scene_name: str, profile_spec: str, strategy: Strategy, repeats:
     totals = collections.Counter()
     wrapped = [(module, name, name) for module, name, _ in STAGES]
     if strategy.peer is not None:
-        wrapped += [(peers.PEER_MODULES[strategy.peer], name, label) for name, label in PEER_STAGES]
+        module = peers.PEER_MODULES[strategy.peer]
+        wrapped += [(module, name, label) for name, label in PEER_STAGES if getattr(module, name, None) is not None]
     originals = [(module, name, getattr(module, name)) for module, name, _ in wrapped]
     try:
         for module, name, label in wrapped:
