@@ -39,7 +39,7 @@ from tools.stage_costs import STAGE_GROUPS, stage_costs, stage_groups
 SUITE = tomllib.loads(resources.files("suites").joinpath("cycles.toml").read_text())["groups"][0]
 PROFILE = SUITE["profiles"][0]
 FAST, MODEL = "mis-uniform/mis/all", "cycles-5.0"
-LOW, HIGH, PIXELS = 256, 4096, 16
+LOW, HIGH, PIXELS = 256, 16384, 16  # Cycles' fixed cost per render call (sync, BVH) varies: a wide spp span
 CYCLES_ROUNDS, FAST_ROUNDS = 2, 3
 MODEL_TARGET = 1.25  # issue 28: cycles-5.0 within 1.25x of mis-uniform/mis/all
 
