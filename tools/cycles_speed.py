@@ -12,7 +12,7 @@ Per scene of `suites/cycles.toml`, on its first (grey) profile, 16 x 16 pixels, 
   (the variance of the mean x spp, averaged over the seen pixels and channels, at `HIGH` spp), and
   that per-sample variance at `LOW` over the one at `HIGH` (``variance_low_over_high``): 1 for
   independent samples (ours), above 1 where Cycles' QMC sampler makes the variance of the mean fall
-  faster than 1 / spp (its TTUV then holds at `HIGH` spp only);
+  faster than 1 / spp (its TTUV then holds at `HIGH` spp only); the fast path's probe rays per sample;
 - the two targets as ratios: ``fast_over_cycles`` (at most 1) and ``model_over_fast`` (at most 1.25);
 - the per-stage thread CPU time of both strategies (`tools.stage_costs`, grouped by what the stage
   does), and, where a target is missed, the stage that costs the difference (``missed``).
@@ -47,7 +47,7 @@ MODEL_TARGET = 1.25  # issue 28: cycles-5.0 within 1.25x of mis-uniform/mis/all
 def _marginal(runs: dict, low: int, high: int, rounds: int) -> dict:
     """Per run: the marginal seconds per sample between `low` and `high` spp (each the least CPU time of
     `rounds`, the runs interleaved: the rounds least disturbed by other work), and the per-sample
-    variance at `low` and at `high`."""
+    variance at `high` and at `low`, and the probe rays per sample at `high` (0: Cycles does not say)."""
     best = {}
     for _ in range(rounds):
         for key, run in runs.items():
@@ -58,7 +58,8 @@ def _marginal(runs: dict, low: int, high: int, rounds: int) -> dict:
     out = {}
     for key in runs:
         (t0, n0, r0), (t1, n1, r1) = best[key, low], best[key, high]
-        out[key] = (t1 - t0) / (n1 - n0), *(float(np.mean(r.var[r.mask]) * r.spp) for r in (r1, r0))
+        variances = (float(np.mean(r.var[r.mask]) * r.spp) for r in (r1, r0))
+        out[key] = (t1 - t0) / (n1 - n0), *variances, r1.probe_rays / n1
     return out
 
 
@@ -99,10 +100,12 @@ def measure(scene_name: str, low: int = LOW, high: int = HIGH, pixels: int = PIX
     stages = {name: stage_groups(stage_costs(scene_name, PROFILE, Strategy.parse(name), repeats, points))
               for name in (FAST, MODEL)}
     out = {"profile": PROFILE, "low_spp": low, "high_spp": high}
-    for key, (seconds, variance, variance_low) in times.items():
+    for key, (seconds, variance, variance_low, rays) in times.items():
         out[f"{key}_us_per_sample"] = 1e6 * seconds
         out[f"{key}_ttuv_us"] = 1e6 * seconds * variance
         out[f"{key}_variance_low_over_high"] = _ratio(variance_low, variance)
+        if key != "cycles":
+            out[f"{key}_probe_rays_per_sample"] = rays
     out["fast_over_cycles"] = _ratio(times[FAST][0], times["cycles"][0])
     out["model_over_fast"] = _ratio(times[MODEL][0], times[FAST][0])
     out["fast_ttuv_over_cycles"] = _ratio(out[f"{FAST}_ttuv_us"], out["cycles_ttuv_us"])
@@ -121,7 +124,8 @@ def measure(scene_name: str, low: int = LOW, high: int = HIGH, pixels: int = PIX
 
 COLUMNS = ("cycles_us_per_sample", f"{FAST}_us_per_sample", f"{MODEL}_us_per_sample", "fast_over_cycles",
            "model_over_fast", "cycles_ttuv_us", f"{FAST}_ttuv_us", f"{MODEL}_ttuv_us", "fast_ttuv_over_cycles",
-           "cycles_variance_low_over_high", f"{MODEL}_variance_low_over_high")
+           "cycles_variance_low_over_high", f"{MODEL}_variance_low_over_high", f"{FAST}_probe_rays_per_sample",
+           f"{MODEL}_probe_rays_per_sample")
 
 
 def main(argv=None) -> int:
