@@ -10,10 +10,13 @@ exact (1/F) int 2 pi rho R(d) drho: a ratio of 1.7000 for Radius 1 (Scale 1).
 With coloured radii (Blender's default Radius 1/0.2/0.1) the area model is still biased (its channel
 pdf keeps the lobes whose probe sphere cannot hold the hit); `cycles-5.0-area-cut` is unbiased.
 
-Each check is a z test at |z| < 4 (two-sided false-positive rate 6e-5 per check, 12 checks: 8e-4;
+Each check is a z test at |z| < 4 (two-sided false-positive rate 6e-5 per check, 14 checks: 9e-4;
 the estimates are normal at these sample counts, their samples bounded). Power: the shipped model is
 the area model with one step mutated, and the area check rejects it at z > 100; the ratio check
 rejects a model 1% off (z ~ 8 at 400 000 samples).
+
+Cycles' one-of-four resampling shows in the variance (both implementations; the sum of the kept hits,
+the mutation, fails it), and the fast path's compiled kernels equal the reference's (deterministic).
 """
 
 from __future__ import annotations
