@@ -160,7 +160,21 @@ def sample_probes(profile, P, frames, rng, pmf=None) -> PeerProbes:
     return PeerProbes(frames, axis, r, start, direction, length, np.ones(len(P), dtype=bool))
 
 
+@njit(cache=True, nogil=True)
+def _most_hits(ray):
+    """The largest number of hits of one segment (`ray` sorted)."""
+    most = run = 0
+    for i in range(len(ray)):
+        run = run + 1 if i > 0 and ray[i] == ray[i - 1] else 1
+        most = max(most, run)
+    return most
+
+
 def select(probes, ray, normal, n, rng):
+    """Cycles' <= 4 hits (``subsurface_disk``'s reservoir); where no segment has more, all of them, weight 1,
+    without drawing the reservoir's keys (the same choice: an order among kept hits changes nothing)."""
+    if _most_hits(ray) <= 4:
+        return np.arange(len(ray)), np.ones(len(ray))
     return select_hits(ray, n, "reservoir-4", rng)
 
 

@@ -57,8 +57,8 @@ def peer_hits(ctx, peer: str, P: np.ndarray, frames: np.ndarray, rng: np.random.
     resample = getattr(module, "resample", None)
     if resample is not None:  # Cycles 5.0: one kept hit per sample, by its weight, and only it is lit
         chosen, factor = resample(ctx.profile, ray, offset, f, p, weight, n, rng)
-        ray, x, normal, f, p = ray[chosen], x[chosen], normal[chosen], f[chosen], p[chosen]
-        weight = weight[chosen] * factor
+        ray, p, weight = ray[chosen], p[chosen], weight[chosen] * factor
+        x, normal, f = (np.take(a, chosen, axis=0) for a in (x, normal, f))  # take: faster than a[i] on rows
     E, shadow_rays = irradiance(ctx.shadow, ctx.scene.lights, x, normal)
     values, zero = _sum_hits(ray, weight, f, p, E, n)
     return values, casts, shadow_rays, zero

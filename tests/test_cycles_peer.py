@@ -75,11 +75,12 @@ def test_the_model_needs_a_cycles_profile(peer):
 @pytest.mark.parametrize("impl", [ref, fast], ids=["reference", "embree"])
 def test_with_coloured_radii_only_the_cut_makes_it_unbiased(impl):
     """At (0.5, 0, 0) on the slab, red (Rm 1.27) and green (Rm 0.255): cycles-5.0-area is off by more than
-    8 standard errors in R, cycles-5.0-area-cut within 4 in R and G."""
+    8 standard errors in R (14-21 at 800 000 samples, 4 seeds x both implementations: the resampling's
+    variance needs them), cycles-5.0-area-cut within 4 in R and G."""
     scene, profile = load_scene("slab"), parse_profile("cycles-burley:color=0.8,radius=1:0.2:0.1,scale=1")
     point = (0.5, 0.0, 0.0)
     exact = exact_value(scene, profile, point)
-    area = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0-area"), point, 200_000, 3)
+    area = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0-area"), point, 800_000, 3)
     cut = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0-area-cut"), point, 200_000, 3)
     assert (exact[0] - area.value[0]) / area.stderr[0] > 8
     assert np.all(np.abs(cut.value[:2] - exact[:2]) < 4 * cut.stderr[:2])
