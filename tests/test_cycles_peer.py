@@ -10,10 +10,13 @@ exact (1/F) int 2 pi rho R(d) drho: a ratio of 1.7000 for Radius 1 (Scale 1).
 With coloured radii (Blender's default Radius 1/0.2/0.1) the area model is still biased (its channel
 pdf keeps the lobes whose probe sphere cannot hold the hit); `cycles-5.0-area-cut` is unbiased.
 
-Each check is a z test at |z| < 4 (two-sided false-positive rate 6e-5 per check, 12 checks: 8e-4;
+Each check is a z test at |z| < 4 (two-sided false-positive rate 6e-5 per check, 14 checks: 9e-4;
 the estimates are normal at these sample counts, their samples bounded). Power: the shipped model is
 the area model with one step mutated, and the area check rejects it at z > 100; the ratio check
 rejects a model 1% off (z ~ 8 at 400 000 samples).
+
+Cycles' one-of-four resampling shows in the variance (both implementations; the sum of the kept hits,
+the mutation, fails it), and the fast path's compiled kernels equal the reference's (deterministic).
 """
 
 from __future__ import annotations
@@ -26,9 +29,11 @@ from scipy import integrate
 
 from bssrdf_api.errors import InputError
 from bssrdf_api.scene import load_scene
-from impl_numpy import render as fast
+from impl_numpy import peer_cycles, peer_cycles50, render as fast
+from reference import peers as reference_peers
 from reference import render as ref
 from reference.exact import exact_value
+from reference.peers import area_kernel, cycles_kernel
 from reference.profile import parse_profile
 from reference.strategy import Strategy
 
@@ -70,11 +75,51 @@ def test_the_model_needs_a_cycles_profile(peer):
 @pytest.mark.parametrize("impl", [ref, fast], ids=["reference", "embree"])
 def test_with_coloured_radii_only_the_cut_makes_it_unbiased(impl):
     """At (0.5, 0, 0) on the slab, red (Rm 1.27) and green (Rm 0.255): cycles-5.0-area is off by more than
-    8 standard errors in R, cycles-5.0-area-cut within 4 in R and G."""
+    8 standard errors in R (14-21 at 800 000 samples, 4 seeds x both implementations: the resampling's
+    variance needs them), cycles-5.0-area-cut within 4 in R and G."""
     scene, profile = load_scene("slab"), parse_profile("cycles-burley:color=0.8,radius=1:0.2:0.1,scale=1")
     point = (0.5, 0.0, 0.0)
     exact = exact_value(scene, profile, point)
-    area = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0-area"), point, 200_000, 3)
+    area = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0-area"), point, 800_000, 3)
     cut = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0-area-cut"), point, 200_000, 3)
     assert (exact[0] - area.value[0]) / area.stderr[0] > 8
     assert np.all(np.abs(cut.value[:2] - exact[:2]) < 4 * cut.stderr[:2])
+
+
+@pytest.mark.parametrize("spec", ["cycles-burley:color=0.8,radius=1:0.2:0.1,scale=1", "skin", "gaussian:v=0.01",
+                                  "cubic:R=0.5"])
+@pytest.mark.parametrize("kernel", [cycles_kernel, area_kernel], ids=["shipped", "area"])
+def test_the_compiled_kernels_are_the_reference_kernels(spec, kernel):
+    """The fast path's compiled ``bssrdf_eval`` / ``bssrdf_pdf`` (impl_numpy/peer_cycles.py) equal
+    `reference.peers`' on radii from 0 to past every Rm (a deterministic check: to 1e-12 relative)."""
+    profile = parse_profile(spec)
+    r = np.concatenate([[0.0], np.geomspace(1e-9, 1.2 * profile.rm_max, 4000)])
+    value, pdf = peer_cycles.eval_kernels(*peer_cycles.lobe_kernels(profile, kernel), r)
+    for k, lobe in enumerate(profile.lobes):
+        want_value, want_pdf = kernel(lobe, r)
+        np.testing.assert_allclose(value[:, k], want_value, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(pdf[:, k], want_pdf, rtol=1e-12, atol=0)
+
+
+def _sum_of_kept_hits(impl, monkeypatch, profile):
+    """`cycles-5.0` with the resampling mutated away: the sum of the <= 4 kept hits (same expectation)."""
+    if impl is fast:
+        monkeypatch.setattr(peer_cycles50.SHIPPED, "resample", None, raising=False)
+    else:
+        monkeypatch.setattr(reference_peers, "cycles_50", lambda *a: reference_peers.cycles_28(
+            *a, q=reference_peers.cycles_channel_pmf(profile)))
+
+
+@pytest.mark.parametrize("impl", [ref, fast], ids=["reference", "embree"])
+def test_one_kept_hit_is_resampled_and_lit(impl, monkeypatch):
+    """Cycles 5.0 lights one of its kept hits, chosen by weight (subsurface_disk.h), not their sum: at
+    POINT of the slab lit from behind, the N probe crosses the unlit front face and the lit back face,
+    and the per-sample variance is 4.13-4.21 times the sum's (6 seeds x both implementations, 100 000
+    samples each); the test wants more than 3 (the sum itself, the mutation, gives 1) and the same
+    expectation (z < 4, two-sided false-positive rate 6e-5)."""
+    scene, profile = load_scene("slab"), parse_profile(SPEC)
+    one = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0"), POINT, 100_000, 5)
+    _sum_of_kept_hits(impl, monkeypatch, profile)
+    both = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0"), POINT, 100_000, 5)
+    assert (one.stderr[0] / both.stderr[0]) ** 2 > 3
+    assert abs(one.value[0] - both.value[0]) < 4 * math.hypot(one.stderr[0], both.stderr[0])
