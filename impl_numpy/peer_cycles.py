@@ -180,13 +180,17 @@ def select(probes, ray, normal, n, rng):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _weigh(ray, offset, normal, frames, axis, r, form, param, rm, scale, weights, q, cut, pick_pmf):
-    """Per hit: eval ``sum_k w[k] K_k(d)`` (h, 3) and density ``sum_k q_k pdf_k(r) x sum_b pick_b^2 /
+    """Per hit: eval ``sum_k w[k] K_k(d)`` (h, 3), ``d = sqrt(r^2 + ((x - P) . a)^2)`` for the probe's axis a, and density ``sum_k q_k pdf_k(r) x sum_b pick_b^2 /
     pick_a``, ``pick_b = pick_pmf[b] |b . Ng|`` (inf where the chosen axis grazes)."""
     h, K = len(ray), len(form)
     evals, density = np.zeros((h, 3)), np.empty(h)
     for i in range(h):
         s = ray[i]
-        d = math.sqrt(offset[i, 0] ** 2 + offset[i, 1] ** 2 + offset[i, 2] ** 2)
+        # |x - P| from the probe: its disk point lies r from P across the axis (exact), and only the
+        # part along the axis comes from Embree's float32 hit (which can fall on P when r is tiny)
+        along = (frames[s, axis[s], 0] * offset[i, 0] + frames[s, axis[s], 1] * offset[i, 1]
+                 + frames[s, axis[s], 2] * offset[i, 2])
+        d = math.sqrt(r[s] * r[s] + along * along)
         pdf = 0.0
         for k in range(K):
             e = _eval(form[k], param[k], rm[k], d)

@@ -123,3 +123,26 @@ def test_one_kept_hit_is_resampled_and_lit(impl, monkeypatch):
     both = impl.estimate_point(scene, profile, Strategy.parse("cycles-5.0"), POINT, 100_000, 5)
     assert (one.stderr[0] / both.stderr[0]) ** 2 > 3
     assert abs(one.value[0] - both.value[0]) < 4 * math.hypot(one.stderr[0], both.stderr[0])
+
+
+def test_a_hit_embree_puts_on_p_weighs_as_its_true_position():
+    """A probe of disk radius 1.6e-8 mm along N hits the plane r from P, but Embree's float32 hit can fall
+    on P itself (x - P = 0): the area model's eval R(|x - P|) then had R(0) and gave 1e190 on a plane
+    (suite cycles, seed 5). The distance is taken from the probe (r across its axis, exact), so that hit
+    weighs what the one at its true position does."""
+    from impl_numpy.peer_probes import PeerProbes
+    from reference.peers import cycles_channel_pmf
+
+    profile = parse_profile("cycles-burley:color=0.8,radius=1,scale=1")
+    r = 1.6e-8
+    probes = PeerProbes(frames=np.eye(3)[[2, 0, 1]][None].copy(), axis_index=np.array([0]), r=np.array([r]),
+                        start=np.zeros((1, 3)), direction=np.array([[0.0, 0.0, -1.0]]), length=np.ones(1),
+                        alive=np.ones(1, bool))
+
+    def weight(offset):
+        evals, density = peer_cycles.weigh(profile, probes, np.array([0]), np.array([offset]), np.array([[0.0, 0.0, 1.0]]),
+                                           pmf=cycles_channel_pmf(profile), kernel=area_kernel)
+        return evals[0, 0] / density[0]
+
+    assert math.isfinite(weight([0.0, 0.0, 0.0]))
+    assert weight([0.0, 0.0, 0.0]) == pytest.approx(weight([r, 0.0, 0.0]), rel=1e-12)
