@@ -33,6 +33,7 @@ SSIM_MIN_SIZE = 11      # skimage's window for sigma 1.5: 2 * int(3.5 * 1.5 + 0.
 TONEMAP_PERCENTILE = 99.0
 MIN_PIXEL_TEST_SPP = 1024  # below, no per-pixel t test in the significance map (t_testable)
 MIN_EFFECTIVE_SAMPLES = 100  # pixel-channels with fewer (mean^2 / var) are not t-tested
+FLOAT32_MAX = float(np.finfo(np.float32).max)  # beyond it a stored (float32 EXR) pixel is Inf
 
 METRIC_NAMES = ("variance_mean", "bias", "bias_ci_low", "bias_ci_high", "bias_stderr", "bias_p_sidak",
                 "bias_p_run", "bias_detected", "bias_mdb", "bias_batches", "bias_skewness", "bias_effective",
@@ -229,9 +230,6 @@ def nonfinite_counts(mean: np.ndarray, var: np.ndarray, spp: int) -> tuple[int, 
     """
     arrays = [np.asarray(mean)] + ([np.asarray(var)] if spp >= 2 else [])
     return sum(int(np.isnan(a).sum()) for a in arrays), sum(int(np.isinf(a).sum()) for a in arrays)
-
-
-FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def broken_pixels(mean: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> tuple[int, int]:

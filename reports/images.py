@@ -19,7 +19,7 @@ from matplotlib import colormaps
 from PIL import Image
 from scipy import stats
 
-from bssrdf_api.exr import read_exr, split_channels, split_flip
+from bssrdf_api.exr import read_exr, split_batches, split_channels, split_flip
 from metrics.constant import constant_bound, constant_off, constant_pixels
 from metrics.job import RELMSE_EPSILON, t_testable
 from metrics.sidak import sidak_level
@@ -142,13 +142,15 @@ class JobImages:
     ref: np.ndarray | None = None
     var_ref: np.ndarray | None = None  # a Monte Carlo ground truth's variance; None for an exact image
     flip: np.ndarray | None = None  # the stored HDR-FLIP map against `ref` (bssrdf_api.exr), if the image has one
+    batches: np.ndarray | None = None  # (H, W, B, 3) batch means, when asked for and stored
 
 
-def load_job_images(store_dir, image_path, exact_path=None) -> JobImages:
+def load_job_images(store_dir, image_path, exact_path=None, batches: bool = False) -> JobImages:
     """Read a job's EXR (channels R, G, B, var.R, var.G, var.B, mask) and its exact/ground-truth EXR.
 
     Paths are relative to ``store_dir``. The mask is the render's mask and, with a
-    reference, the reference's mask too.
+    reference, the reference's mask too. With ``batches``, also the batch means
+    (`bssrdf_api.exr.split_batches`; None when the EXR has none).
     """
     channels = read_exr(Path(store_dir) / image_path)[0]
     mean, var, mask = split_channels(channels)
@@ -161,7 +163,8 @@ def load_job_images(store_dir, image_path, exact_path=None) -> JobImages:
         if ref_mask is not None:
             mask = mask & ref_mask
     return JobImages(mean=mean, var=var, mask=mask, ref=ref, var_ref=var_ref,
-                     flip=split_flip(channels) if ref is not None else None)
+                     flip=split_flip(channels) if ref is not None else None,
+                     batches=split_batches(channels) if batches else None)
 
 
 @functools.lru_cache(maxsize=64)
@@ -175,10 +178,11 @@ def _reference(path: Path, stamp) -> tuple:
     return channels
 
 
-def row_images(store_dir, row) -> JobImages:
-    """The images of a result row of the store (its ``image_path`` and ``exact_path``, when set)."""
+def row_images(store_dir, row, batches: bool = False) -> JobImages:
+    """The images of a result row of the store (its ``image_path`` and ``exact_path``, when set);
+    ``batches`` as in `load_job_images`."""
     def path(key):
         v = row.get(key)
         return v if isinstance(v, str) and v else None
 
-    return load_job_images(store_dir, path("image_path"), path("exact_path"))
+    return load_job_images(store_dir, path("image_path"), path("exact_path"), batches)

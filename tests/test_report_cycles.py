@@ -50,8 +50,8 @@ def test_each_cycles_job_has_its_ratio_verdict_and_cause(ctx):
 def test_a_model_that_is_not_cycles_differs(ctx):
     slab = next(r for r in section.cycles_rows(ctx) if r["scene"] == "slab")
     cycles_jobs = ctx.results[(ctx.results["impl"] == "cycles") & (ctx.results["scene"] == "slab")]
-    cycles = section.pooled([section.job_images(ctx, j) for _, j in cycles_jobs.iterrows()])
-    model = section.pooled([section.job_images(ctx, j) for j in slab["peers"][section.STEP_1]])
+    cycles = section.pooled([ctx.images(j, batches=True) for _, j in cycles_jobs.iterrows()])
+    model = section.pooled([ctx.images(j, batches=True) for j in slab["peers"][section.STEP_1]])
     test = section.against_model(cycles, 2 * slab["spp"], model)
     assert test["bias_p_sidak"] < 1e-6
 

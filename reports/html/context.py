@@ -51,6 +51,6 @@ class ReportContext:
     perf_rule: Rule = Rule()
     scripts: dict = field(default_factory=dict)
 
-    def images(self, row) -> JobImages:
-        """A result row's render and reference (`reports.images.row_images`)."""
-        return row_images(self.store_root, row)
+    def images(self, row, batches: bool = False) -> JobImages:
+        """A result row's render and reference, with ``batches`` its batch means too (`reports.images.row_images`)."""
+        return row_images(self.store_root, row, batches)

@@ -19,12 +19,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 
-from bssrdf_api.exr import read_exr, split_batches
 from metrics.bias import image_error
 from metrics.job import bias_metrics
 from metrics.verdict import job_verdict
@@ -72,7 +70,7 @@ def against_model(cycles_images, cycles_spp: int, model_images) -> dict:
     Cycles' error comes from its batch means (its blue-noise sampler correlates the pixels of one
     render, docs/cycles.md), the model's from its per-pixel variance (independent pixels)."""
     result = SimpleNamespace(mean=cycles_images.mean, var=cycles_images.var, spp=cycles_spp,
-                             batches=getattr(cycles_images, "batches", None))
+                             batches=cycles_images.batches)
     mask = cycles_images.mask & model_images.mask
     return bias_metrics(result, model_images.mean, mask, ref_var=model_images.var)
 
@@ -87,13 +85,6 @@ def pooled(images: list):
     return SimpleNamespace(mean=sum(i.mean for i in images) / k, var=sum(i.var for i in images) / k**2,
                            mask=np.logical_and.reduce([i.mask for i in images]), ref=images[0].ref,
                            batches=None if any(b is None for b in batches) else np.concatenate(batches, axis=2))
-
-
-def job_images(ctx, job):
-    """A job's images (`ReportContext.images`) with its batch means from its EXR (None without them)."""
-    images = ctx.images(job)
-    channels = read_exr(Path(ctx.store_root) / job["image_path"])[0]
-    return SimpleNamespace(**vars(images), batches=split_batches(channels))
 
 
 def seed_verdicts(jobs: list) -> dict:
@@ -114,9 +105,11 @@ def seed_verdicts(jobs: list) -> dict:
     return {"kind": kind, "text": text, "cls": {"biased": "bad", "unbiased": "good"}.get(kind, "dim")}
 
 
-def sound(jobs: list) -> list:
-    """The jobs whose image can be pooled: not broken (NaN or Inf pixels)."""
-    return [j for j in jobs if job_verdict(j).kind != "broken"]
+def pooled_jobs(ctx, jobs: list):
+    """`pooled` images of the jobs that are not broken (NaN or Inf pixels), each read once with its
+    batch means, and their total spp."""
+    sound = [j for j in jobs if job_verdict(j).kind != "broken"]
+    return pooled([ctx.images(j, batches=True) for j in sound]), sum(int(j["spp"]) for j in sound)
 
 
 def cell_jobs(results, scene, profile, seeds) -> dict:
@@ -150,16 +143,16 @@ def cycles_rows(ctx) -> list[dict]:
                                          key=lambda kv: (order.get(kv[0][0], len(order)), kv[0])):
         cell = [j for _, j in cell.sort_values("seed").iterrows()]
         peers = cell_jobs(results, scene, profile, [j["seed"] for j in cell])
-        images = pooled([job_images(ctx, j) for j in sound(cell)])
-        spp = sum(int(j["spp"]) for j in sound(cell))
+        images, spp = pooled_jobs(ctx, cell)
         row = {"scene": scene, "profile": profile, "spp": int(cell[0]["spp"]), "seeds": len(cell),
                "ratios": {CYCLES: exact_ratio(images, spp)}, "verdicts": {CYCLES: seed_verdicts(cell)},
                "peers": peers, "model_p": math.nan, "model_mdb": math.nan}
+        model = None
         for strategy, peer in peers.items():
-            row["ratios"][strategy] = exact_ratio(pooled([job_images(ctx, j) for j in sound(peer)]),
-                                                  sum(int(j["spp"]) for j in sound(peer)))
+            peer_images, peer_spp = pooled_jobs(ctx, peer)
+            row["ratios"][strategy] = exact_ratio(peer_images, peer_spp)
             row["verdicts"][strategy] = seed_verdicts(peer)
-        model = pooled([job_images(ctx, j) for j in sound(peers.get(MODEL, []))])
+            model = peer_images if strategy == MODEL else model
         if images is not None and model is not None:
             test = against_model(images, spp, model)
             row["model_p"], row["model_mdb"] = test.get("bias_p_sidak", math.nan), test.get("bias_mdb", math.nan)
