@@ -170,8 +170,10 @@ def test_estimate_point_is_the_pixel_through_the_point():
 @needs_cycles
 def test_a_point_estimate_on_a_mesh_is_our_models():
     """`estimate --impl cycles --at` on a mesh object (a face centre of the built-in crease): Cycles and the
-    fast path's `cycles-5.0` within 4 standard errors of their difference (a two-sided 6e-5 rate for a
-    normal difference). Power: Color 0.7 against the model's 0.8 is 12% dark, about 10 standard errors."""
+    fast path's `cycles-5.0` within 4 standard errors of their difference. Null, measured on 20 other
+    seeds (docs/measured/cycles-mesh-point-null.py): z has sd 0.53 (the stated errors are conservative
+    here), max |z| 1.27, 0 of 20 fail the rule. Power: Color 0.7 against the model's 0.8 is 12% dark,
+    about 8 standard errors, and fails it."""
     from impl_numpy.render import estimate_point as fast_estimate
     from reference.strategy import Strategy
 
